@@ -1,0 +1,72 @@
+"""jaxpursuit: JAX-accelerated batch bifurcation and sweep engine for pursuit-evasion dynamics.
+
+Public API:
+
+- models: :class:`Model`, :class:`Param`, :func:`get_model`, :func:`register`, the built-ins
+  ``paper2d``, ``paper3d``, ``paper2d_rt``, ``paper3d_rt`` and :data:`MODELS`;
+- continuation: :func:`continuation`, :class:`ContinuationProblem`, :class:`Settings`,
+  :class:`Branch`, :func:`find_equilibrium`;
+- stability: :func:`classify`, :data:`TYPES`; small linear algebra in :mod:`jaxpursuit.linalg`.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from .continuation import (  # noqa: E402
+    EVENT_KINDS,
+    STATUS,
+    Branch,
+    ContinuationProblem,
+    Events,
+    Level,
+    Settings,
+    continuation,
+    find_equilibrium,
+    status_message,
+)
+from .models import (  # noqa: E402
+    MODELS,
+    TABLE1,
+    Model,
+    ModelError,
+    Param,
+    constants,
+    get_model,
+    paper2d,
+    paper2d_rt,
+    paper3d,
+    paper3d_rt,
+    register,
+)
+from .stability import TYPES, classify  # noqa: E402
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "continuation",
+    "ContinuationProblem",
+    "Settings",
+    "Branch",
+    "Events",
+    "Level",
+    "STATUS",
+    "EVENT_KINDS",
+    "status_message",
+    "find_equilibrium",
+    "Model",
+    "ModelError",
+    "Param",
+    "MODELS",
+    "TABLE1",
+    "constants",
+    "get_model",
+    "register",
+    "paper2d",
+    "paper3d",
+    "paper2d_rt",
+    "paper3d_rt",
+    "TYPES",
+    "classify",
+    "__version__",
+]

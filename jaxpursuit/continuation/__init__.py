@@ -1,0 +1,187 @@
+"""Compiled pseudo-arclength continuation of equilibria, with stability and events.
+
+The one verb is :func:`continuation`; the whole branch (predictor, corrector, step control,
+stability, event detection and refinement) is a single jitted JAX computation, so
+``jax.vmap`` over start points and parameters gives a batch of branches in one kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..models import Model, ModelError, get_model
+from ._engine import ContinuationProblem, run_branch
+from ._levels import Level, parse_level
+from ._newton import newton
+from ._result import (
+    EVENT_KINDS,
+    NOT_RUN,
+    STATUS,
+    Branch,
+    Events,
+    Settings,
+    status_message,
+)
+
+__all__ = [
+    "continuation",
+    "ContinuationProblem",
+    "Settings",
+    "Branch",
+    "Events",
+    "Level",
+    "parse_level",
+    "STATUS",
+    "EVENT_KINDS",
+    "status_message",
+    "start_state",
+    "find_equilibrium",
+]
+
+
+def _concrete(x) -> bool:
+    return not isinstance(x, jax.core.Tracer)
+
+
+def start_state(model: Model, p: dict, param: str | None = None, start=None):
+    """A first guess of the equilibrium at ``p`` (with ``p[param] = start``): the model's
+    closed form where it exists and is finite, else the model's default guess."""
+    q = dict(p)
+    if param is not None and start is not None:
+        q[param] = jnp.asarray(start, jnp.float64)
+    guess = jnp.asarray(model.guess, jnp.float64)
+    if model.equilibrium is None:
+        return guess
+    x = jnp.asarray(model.equilibrium(q), jnp.float64)
+    return jnp.where(jnp.all(jnp.isfinite(x)), x, guess)
+
+
+def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
+    """Newton on ``f(x, p) = 0`` from ``x0`` (default: :func:`start_state`).
+
+    Returns:
+        ``(x, converged)``.
+    """
+    model = get_model(model)
+    p = model.parameters(params)
+    x0 = start_state(model, p) if x0 is None else model.state_vector(x0)
+    x, conv, _ = newton(lambda x: jnp.asarray(model.f(x, p)), x0, tol, max_iter)
+    return x, conv
+
+
+@eqx.filter_jit
+def _run(problem, settings, x0, p, start, stop, dir_sign, both):
+    if not both:
+        return run_branch(problem, settings, x0, p, start, stop, dir_sign)
+    fwd = run_branch(problem, settings, x0, p, start, stop, dir_sign)
+    bwd = run_branch(problem, settings, x0, p, start, stop, -dir_sign)
+    return _stitch(bwd, fwd)
+
+
+def _stitch(bwd: Branch, fwd: Branch) -> Branch:
+    """Backward branch reversed (without its start point), then the forward branch."""
+    S = fwd.param.shape[0]
+    j = jnp.arange(2 * S)
+    nb = jnp.maximum(bwd.count - 1, 0)
+    from_b = j < nb
+    ib = jnp.clip(nb - j, 0, S - 1)
+    jf = jnp.clip(j - nb, 0, S - 1)
+
+    def pick(a, b):
+        fill = jnp.where(from_b.reshape((-1,) + (1,) * (a.ndim - 1)), b[ib], a[jf])
+        return fill
+
+    ev_b, ev_f = bwd.events, fwd.events
+    E = ev_f.kind.shape[0]
+    order = jnp.argsort(jnp.concatenate([jnp.arange(E) >= ev_b.count, jnp.arange(E) >= ev_f.count]),
+                        stable=True)
+    events = jax.tree.map(lambda x, y: jnp.concatenate([x, y])[order], ev_b, ev_f)
+    events = eqx.tree_at(lambda e: (e.count, e.step), events,
+                         (ev_b.count + ev_f.count, events.step))
+    count = nb + fwd.count
+    valid = j < count
+    return Branch(
+        param=jnp.where(valid, pick(fwd.param, bwd.param), jnp.nan),
+        x=jnp.where(valid[:, None], pick(fwd.x, bwd.x), jnp.nan),
+        eigvals=jnp.where(valid[:, None], pick(fwd.eigvals, bwd.eigvals), jnp.nan + 0j),
+        n_unstable=jnp.where(valid, pick(fwd.n_unstable, bwd.n_unstable), -1),
+        type=jnp.where(valid, pick(fwd.type, bwd.type), 8),
+        count=count, status=fwd.status, status_backward=bwd.status, events=events,
+        stats={k: fwd.stats[k] + bwd.stats[k] for k in fwd.stats},
+        states=fwd.states, param_name=fwd.param_name, level_exprs=fwd.level_exprs,
+    )
+
+
+def continuation(
+    problem: ContinuationProblem | Model | str,
+    start,
+    stop,
+    *,
+    params: dict | None = None,
+    x0=None,
+    settings: Settings | None = None,
+    direction: int | str = 1,
+    param: str | None = None,
+    levels=None,
+    through_singular: bool = False,
+) -> Branch:
+    """Continue a branch of equilibria in one parameter, from ``start`` towards ``stop``.
+
+    Arguments:
+        problem: a :class:`ContinuationProblem`, or a model (object or name) together with
+            ``param`` (and optionally ``levels`` and ``through_singular``).
+        start: the parameter value at the start point.
+        stop: the branch ends where the parameter leaves ``[min(start, stop),
+            max(start, stop)]``; the end point is refined onto that value exactly.
+        params: values of the other parameters (name -> value); defaults from the model.
+            Concrete values are checked (clear error naming the parameter); under
+            ``jax.vmap`` they may be traced.
+        x0: a guess of the start state (sequence or name -> value); default: the model's
+            closed-form equilibrium, else its default guess. It is corrected by Newton.
+        settings: :class:`Settings` (tolerances and step bounds are traced values).
+        direction: ``+1`` towards ``stop``, ``-1`` away from it, ``"both"`` for the two
+            halves stitched into one branch (backward half first, reversed).
+
+    Returns:
+        a :class:`Branch` with fixed-size buffers, ``count`` valid points, a status, the
+        refined events and stats. Vmappable over ``start``, ``stop``, ``x0`` and the
+        entries of ``params``.
+    """
+    if not isinstance(problem, ContinuationProblem):
+        if param is None:
+            raise ModelError("give param= (the continuation parameter) with a model")
+        problem = ContinuationProblem(problem, param, levels, through_singular)
+    model = problem.model
+    settings = Settings() if settings is None else settings
+    settings.check()
+    given = dict(params or {})
+    if problem.param in given:
+        raise ModelError(
+            f"parameter {problem.param!r} is the continuation parameter: give it as start/stop,"
+            " not in params"
+        )
+    for name, v in (("start", start), ("stop", stop)):
+        if _concrete(v) and not np.all(np.isfinite(np.asarray(v, dtype=float))):
+            raise ModelError(f"{name} = {v} must be a finite value of {problem.param!r}")
+    if _concrete(start):
+        model.check_value(problem.param, start)
+    p = model.parameters(given)
+    start = jnp.asarray(start, jnp.float64)
+    stop = jnp.asarray(stop, jnp.float64)
+    if x0 is None:
+        x0 = start_state(model, p, problem.param, start)
+    else:
+        x0 = model.state_vector(x0)
+    if direction not in (1, -1, "both"):
+        raise ValueError(f"direction must be 1, -1 or 'both', got {direction!r}")
+    both = direction == "both"
+    dir_sign = jnp.float64(1.0 if both else float(direction))
+    return _run(problem, settings, x0, p, start, stop, dir_sign, both)
+
+
+_ = (math, NOT_RUN)

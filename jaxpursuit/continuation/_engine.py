@@ -1,0 +1,517 @@
+"""The compiled pseudo-arclength continuation: one ``lax`` loop per branch, vmappable.
+
+Layout of one branch computation (all inside one jitted function):
+
+1. start: Newton on ``[F(x, lam); lam - start]``, tangent from the cofactors of ``F_u``;
+2. main loop (``lax.while_loop``): tangent predictor, Newton corrector on the bordered
+   system ``[F(u); t.(u - u_i) - ds]``, step control (grow / shrink / angle), stop tests
+   (parameter end, singular boundary, closed curve, step collapse, max steps); at each
+   accepted point the tangent, eigenvalues, stability and a vector of test functions are
+   stored in fixed-size buffers;
+3. end point: refined exactly onto the parameter end or the singular boundary;
+4. events: sign changes of the stored test functions, bracketed between consecutive points,
+   each refined by a bounded Illinois (secant/bisection) iteration whose candidates are
+   Newton-corrected onto the branch. Under ``vmap`` all lanes run the same number of
+   iterations of each loop (lock-step); the per-lane counts are in ``stats``.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from ..linalg import det, discriminant, eigvals, hopf_test, solve_det
+from ..models import Model, ModelError
+from ..stability import classify
+from ._levels import parse_level
+from ._newton import newton, value_and_jacobian
+from ._result import (
+    BOUNDARY,
+    CLOSED_LOOP,
+    MAX_STEPS,
+    NONFINITE,
+    NOT_RUN,
+    REACHED_END,
+    START_FAILED,
+    STEP_COLLAPSE,
+    Branch,
+    Events,
+    Settings,
+)
+
+__all__ = ["ContinuationProblem", "run_branch"]
+
+RUNNING = -1
+# columns of the per-point test vector
+C_FOLD, C_BP, C_HOPF, C_STAB, C_TYPE, C_DOM, C_END, C_CRIT, C_LEV = range(9)
+# event kind codes (see EVENT_KINDS)
+K_FOLD, K_HOPF, K_BP, K_STAB, K_TYPE, K_LEVEL, K_BOUNDARY = 1, 2, 3, 4, 5, 6, 7
+
+
+class ContinuationProblem(eqx.Module):
+    """What to continue: a model, the parameter to vary, level functions to watch.
+
+    Arguments:
+        model: a :class:`jaxpursuit.Model`.
+        param: the name of the continuation parameter.
+        levels: level expressions (``"k=1"``), callables ``g(x, p)`` or :class:`Level`;
+            ``None`` takes the model's own (``model.levels``).
+        through_singular: continue on the model's desingularized field ``f_regular``
+            (same zero set, smooth across ``r = 0``), so the branch passes the singular
+            line as an ordinary fold; eigenvalues and stability are still those of the
+            original field (undefined exactly on the line).
+    """
+
+    model: Model = eqx.field(static=True)
+    param: str = eqx.field(static=True)
+    levels: tuple = eqx.field(static=True)
+    through_singular: bool = eqx.field(static=True)
+
+    def __init__(self, model, param, levels=None, through_singular=False):
+        from ..models import get_model
+
+        model = get_model(model)
+        model.check_name(param)
+        if through_singular and model.f_regular is None:
+            raise ModelError(
+                f"model {model.name!r} has no desingularized field f_regular, so it cannot "
+                "be continued through its singular boundary; drop through_singular"
+            )
+        specs = model.levels if levels is None else tuple(levels)
+        self.model = model
+        self.param = param
+        self.levels = tuple(parse_level(model, s) for s in specs)
+        self.through_singular = bool(through_singular)
+
+
+class _Ctx:
+    """The functions of one branch computation (closed over the parameters)."""
+
+    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, edge=0.0):
+        self.prob, self.p, self.s = prob, p, settings
+        m = prob.model
+        self.n = m.n
+        self.field = m.f_regular if prob.through_singular else m.f
+        self.edge = edge
+
+    def q(self, lam):
+        q = dict(self.p)
+        q[self.prob.param] = lam
+        return q
+
+    def F(self, u, regular=False):
+        fld = self.prob.model.f_regular if regular else self.field
+        return jnp.asarray(fld(u[: self.n], self.q(u[self.n])), jnp.float64)
+
+    def domain(self, u):
+        m = self.prob.model
+        if m.domain is None:
+            return jnp.ones((), jnp.float64)
+        return jnp.asarray(m.domain(u[: self.n], self.q(u[self.n])), jnp.float64)
+
+    def tangent(self, u, border, regular=False):
+        """Unit tangent oriented along ``border``; ``F_u``; and the BP test det([F_u; t])."""
+        _, A = value_and_jacobian(lambda v: self.F(v, regular), u)
+        M = jnp.concatenate([A, border[None, :]], axis=0)
+        e = jnp.zeros(self.n + 1).at[self.n].set(1.0)
+        tt, d = solve_det(M, e)
+        nrm = jnp.sqrt(jnp.sum(tt * tt))
+        t = tt / nrm
+        c = jnp.dot(border, t)
+        t = jnp.where(c < 0, -t, t)
+        bp = d / jnp.abs(c)
+        return t, A, bp
+
+    def jac_orig(self, u, A):
+        if not self.prob.through_singular:
+            return A[:, : self.n]
+        m = self.prob.model
+        return jax.jacfwd(m.f)(u[: self.n], self.q(u[self.n]))
+
+    def point(self, u, t, A, bp):
+        """Eigenvalues, stability and the test vector at a branch point."""
+        J = self.jac_orig(u, A)
+        lam = eigvals(J)
+        dom = self.domain(u)
+        # on (and numerically at) the singular line the original Jacobian is meaningless
+        lam = jnp.where(jnp.abs(dom) < self.s.boundary, jnp.nan * (1 + 1j), lam)
+        nu, ty = classify(lam, self.s.hyperbolic_rtol)
+        re = jnp.real(lam)
+        crit = re[jnp.argmin(jnp.abs(re))]  # real part closest to zero: stability crossings
+        x, q = u[: self.n], self.q(u[self.n])
+        levs = [lev.fn(x, q) for lev in self.prob.levels]
+        dlevs = [
+            jax.jvp(lambda v, lev=lev: lev.fn(v[: self.n], self.q(v[self.n])), (u,), (t,))[1]
+            for lev in self.prob.levels
+        ]
+        tests = jnp.stack(
+            [t[self.n], bp, hopf_test(J, lam), nu.astype(jnp.float64), discriminant(J, lam),
+             dom, u[self.n] - self.edge, crit]
+            + [jnp.asarray(g, jnp.float64) for g in levs]
+            + [jnp.asarray(g, jnp.float64) for g in dlevs]
+        )
+        return lam, nu, ty, tests
+
+    def correct(self, u0, t0, s, guess, regular=False):
+        """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``."""
+
+        def G(v):
+            return jnp.concatenate([self.F(v, regular), jnp.dot(t0, v - u0)[None] - s])
+
+        return newton(G, guess, self.s.newton_tol, self.s.max_newton)
+
+
+def _null_vector(A):
+    """The kernel of an ``n x (n+1)`` matrix from its signed cofactors (works at folds)."""
+    n1 = A.shape[1]
+    cols = [det(jnp.concatenate([A[:, :i], A[:, i + 1:]], axis=1)) for i in range(n1)]
+    v = jnp.stack([(-1.0) ** i * c for i, c in enumerate(cols)])
+    return v / jnp.sqrt(jnp.sum(v * v))
+
+
+def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=None,
+            f_lo=None):
+    """Illinois (secant/bisection) iteration on ``tests[col] - shift`` along the branch
+    between ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected.
+
+    Returns ``(u, t, converged, iterations, test value)``.
+    """
+    n = ctx.n
+    s1 = jnp.dot(t0, u1 - u0)
+    s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
+
+    def test_at(v):
+        t, A, bp = ctx.tangent(v, t0, regular)
+        _, _, _, tv = ctx.point(v, t, A, bp)
+        return tv[col] - shift, t
+
+    f_lo0 = test_at(u0)[0] if f_lo is None else f_lo
+    f_hi0 = test_at(u1)[0] if f_hi is None else f_hi
+    tol = ctx.s.refine_tol * (1.0 + jnp.abs(s1))
+
+    def cond(c):
+        s_lo, _, s_hi, _, _, _, _, _, it, done = c
+        return (it < max_iter) & ~done
+
+    def body(c):
+        s_lo, f_lo, s_hi, f_hi, side, v_prev, _, _, it, _ = c
+        denom = f_hi - f_lo
+        s_sec = (s_lo * f_hi - s_hi * f_lo) / jnp.where(denom == 0, 1.0, denom)
+        mid = 0.5 * (s_lo + s_hi)
+        ok = (denom != 0) & (s_sec > s_lo) & (s_sec < s_hi) & jnp.isfinite(s_sec)
+        s = jnp.where(bisect | ~ok, mid, s_sec)
+        guess = u0 + (s / s1) * (u1 - u0)
+        v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
+        fv, _ = test_at(v)
+        lo_side = (fv < 0) == (f_lo < 0)
+        # Illinois: halve the retained end's value when the same end moves twice
+        f_hi_new = jnp.where(lo_side, jnp.where(side < 0, 0.5 * f_hi, f_hi), fv)
+        f_lo_new = jnp.where(lo_side, fv, jnp.where(side > 0, 0.5 * f_lo, f_lo))
+        s_lo_new = jnp.where(lo_side, s, s_lo)
+        s_hi_new = jnp.where(lo_side, s_hi, s)
+        side_new = jnp.where(lo_side, -1, 1).astype(jnp.int32)
+        done = (s_hi_new - s_lo_new <= tol) | (fv == 0) | ~conv | ~jnp.isfinite(fv)
+        return (s_lo_new, f_lo_new, s_hi_new, f_hi_new, side_new, v, conv, fv, it + 1, done)
+
+    init = (jnp.zeros(()), f_lo0, s1, f_hi0, jnp.zeros((), jnp.int32), u1, jnp.ones((), bool),
+            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool))
+    s_lo, _, s_hi, _, _, v, conv, fv, it, _ = lax.while_loop(cond, body, init)
+    not_pole = jnp.abs(fv) <= jnp.maximum(jnp.abs(f_lo0), jnp.abs(f_hi0))
+    converged = conv & ((s_hi - s_lo <= tol) | (fv == 0)) & not_pole & jnp.isfinite(fv)
+    t, _, _ = ctx.tangent(v, t0, regular)
+    return v, t, converged, it, fv
+
+
+TRACE_COUNT = [0]  # incremented each time a branch is traced (tests check no recompiles)
+
+
+def run_branch(prob: ContinuationProblem, settings: Settings, x0, p, start, stop, dir_sign):
+    """One branch (traceable; vmappable over every array argument)."""
+    TRACE_COUNT[0] += 1
+    model = prob.model
+    n, S, E, L = model.n, settings.max_steps, settings.max_events, len(prob.levels)
+    m_cols = C_LEV + 2 * L
+    start = jnp.asarray(start, jnp.float64)
+    stop = jnp.asarray(stop, jnp.float64)
+    lo, hi = jnp.minimum(start, stop), jnp.maximum(start, stop)
+    wtol = 1e-9 * (1.0 + (hi - lo))
+    ctx = _Ctx(prob, p, settings)
+    st = settings
+
+    # ---- start point ----------------------------------------------------------------
+    u_init = jnp.concatenate([jnp.asarray(x0, jnp.float64), start[None]])
+
+    def G0(v):
+        return jnp.concatenate([ctx.F(v), (v[n] - start)[None]])
+
+    u_s, conv0, it0 = newton(G0, u_init, st.newton_tol, st.max_newton)
+    _, A0 = value_and_jacobian(ctx.F, u_s)
+    t_s = _null_vector(A0)
+    want = dir_sign * jnp.where(stop != start, jnp.sign(stop - start), 1.0)
+    big = jnp.argmax(jnp.abs(t_s))
+    flip = jnp.where(jnp.abs(t_s[n]) > 1e-10, t_s[n] * want < 0, t_s[big] * dir_sign < 0)
+    t_s = jnp.where(flip, -t_s, t_s)
+    bp_s = det(jnp.concatenate([A0, t_s[None, :]], axis=0))
+    start_ok = conv0 & jnp.all(jnp.isfinite(t_s))
+    if not prob.through_singular:
+        start_ok = start_ok & (ctx.domain(u_s) >= st.boundary)
+    lam_s, nu_s, ty_s, tv_s = ctx.point(u_s, t_s, A0, bp_s)
+
+    buf = {
+        "U": jnp.full((S, n + 1), jnp.nan).at[0].set(u_s),
+        "T": jnp.zeros((S, n + 1)).at[0].set(t_s),
+        "TV": jnp.full((S, m_cols), jnp.nan).at[0].set(tv_s),
+        "LAM": jnp.full((S, n), jnp.nan + 0j).at[0].set(lam_s),
+        "NU": jnp.full((S,), -1, jnp.int32).at[0].set(nu_s),
+        "TY": jnp.full((S,), 8, jnp.int32).at[0].set(ty_s),
+    }
+    carry = dict(
+        buf=buf, i=jnp.zeros((), jnp.int32), u=u_s, t=t_s, ds=st.ds + 0.0,
+        status=jnp.where(start_ok, RUNNING, START_FAILED).astype(jnp.int32),
+        newton=it0, rejected=jnp.zeros((), jnp.int32), iters=jnp.zeros((), jnp.int32),
+        u_exit=u_s,
+    )
+    cos_max = jnp.cos(st.max_angle)
+    period = jnp.array([model.periodic.get(sn, 0.0) for sn in model.states] + [0.0])
+
+    def wrap(d):  # differences modulo the periods of angle-like states
+        safe = jnp.where(period > 0, period, 1.0)
+        return jnp.where(period > 0, d - safe * jnp.round(d / safe), d)
+
+    # ---- main loop ------------------------------------------------------------------
+    def cond(c):
+        return c["status"] == RUNNING
+
+    def body(c):
+        u, t, ds, i = c["u"], c["t"], c["ds"], c["i"]
+        u_pred = u + ds * t
+        v, conv, it = ctx.correct(u, t, ds, u_pred)
+        t_new, A, bp = ctx.tangent(v, t)
+        finite = jnp.all(jnp.isfinite(v)) & jnp.all(jnp.isfinite(t_new))
+        if prob.through_singular:
+            pred_out = jnp.zeros((), bool)
+            v_out = jnp.zeros((), bool)
+        else:
+            pred_out = ctx.domain(u_pred) < st.boundary
+            v_out = ctx.domain(v) < st.boundary
+        conv_f = conv & finite
+        good = conv_f & (jnp.dot(t_new, t) >= cos_max) & ~pred_out & ~v_out
+        hit_boundary = ~good & (pred_out | (conv_f & v_out))
+        lam_v = v[n]
+        outside = (lam_v > hi + wtol) | (lam_v < lo - wtol)
+        hit_end = good & outside
+        keep = good & ~outside
+        d0 = jnp.dot(t_s, wrap(u - u_s))
+        d1 = jnp.dot(t_s, wrap(v - u_s))
+        near = jnp.sqrt(jnp.sum(wrap(v - u_s) ** 2)) <= 2.0 * jnp.sqrt(jnp.sum((v - u) ** 2))
+        closed = keep & (i >= 3) & (d0 < 0) & (d1 >= 0) & near
+
+        lam, nu, ty, tv = ctx.point(v, t_new, A, bp)
+        j = jnp.where(keep, i + 1, i)
+        b = c["buf"]
+        nb = {
+            "U": b["U"].at[j].set(jnp.where(keep, v, b["U"][j])),
+            "T": b["T"].at[j].set(jnp.where(keep, t_new, b["T"][j])),
+            "TV": b["TV"].at[j].set(jnp.where(keep, tv, b["TV"][j])),
+            "LAM": b["LAM"].at[j].set(jnp.where(keep, lam, b["LAM"][j])),
+            "NU": b["NU"].at[j].set(jnp.where(keep, nu, b["NU"][j])),
+            "TY": b["TY"].at[j].set(jnp.where(keep, ty, b["TY"][j])),
+        }
+        ds_new = jnp.where(
+            keep,
+            jnp.where(it <= st.easy_newton, jnp.minimum(ds * st.grow, st.ds_max), ds),
+            jnp.where(good | hit_boundary, ds, ds * st.shrink),
+        )
+        failed = ~good & ~hit_boundary
+        iters = c["iters"] + 1
+        status = jnp.where(
+            hit_boundary, BOUNDARY,
+            jnp.where(hit_end, REACHED_END,
+            jnp.where(closed, CLOSED_LOOP,
+            jnp.where(failed & (ds_new < st.ds_min), jnp.where(finite, STEP_COLLAPSE, NONFINITE),
+            jnp.where((j >= S - 2) | (iters >= 4 * S), MAX_STEPS, RUNNING)))))
+        u_exit = jnp.where(hit_boundary, jnp.where(conv_f & v_out, v, u_pred),
+                           jnp.where(hit_end, v, c["u_exit"]))
+        return dict(
+            buf=nb, i=j, u=jnp.where(keep, v, u), t=jnp.where(keep, t_new, t), ds=ds_new,
+            status=status.astype(jnp.int32), newton=c["newton"] + it,
+            rejected=c["rejected"] + failed.astype(jnp.int32), iters=iters, u_exit=u_exit,
+        )
+
+    c = lax.while_loop(cond, body, carry)
+    buf, i, status = c["buf"], c["i"], c["status"]
+
+    # ---- end point: refined onto the parameter end / the singular boundary -----------
+    u_last, t_last = buf["U"][i], buf["T"][i]
+    is_end = status == REACHED_END
+    is_bnd = status == BOUNDARY
+    edge = jnp.where(c["u_exit"][n] > hi, hi, lo)
+    regular = model.f_regular is not None and not prob.through_singular
+    target = 0.0 if regular else st.boundary
+    ctx_e = _Ctx(prob, p, st, edge=edge)
+    col_e = jnp.where(is_end, C_END, C_DOM)
+    shift_e = jnp.where(is_end, 0.0, target)
+    f_exit = jnp.where(is_end, c["u_exit"][n] - edge, ctx.domain(c["u_exit"]) - target)
+    need = is_end | is_bnd
+    u_f, t_f, conv_f, it_f, _ = _refine(
+        ctx_e, u_last, t_last, c["u_exit"], col_e, shift_e, False,
+        jnp.where(need, st.refine_iters, 0), regular=False, f_hi=f_exit,
+    ) if not regular else _refine_end_regular(
+        ctx_e, u_last, t_last, c["u_exit"], is_end, col_e, shift_e, f_exit, need, target
+    )
+    _, A_f, bp_f = ctx.tangent(u_f, t_f)  # the original field: undefined on r = 0
+    lam_f, nu_f, ty_f, tv_f = ctx_e.point(u_f, t_f, A_f, bp_f)
+    # at the refined end the end/domain columns are exactly on their level
+    tv_f = tv_f.at[C_END].set(jnp.where(is_end, 0.0, tv_f[C_END]))
+    # the singular end point is not a regular point of the field: no fold/BP tests there
+    for col in (C_FOLD, C_BP):
+        tv_f = tv_f.at[col].set(jnp.where(is_bnd, jnp.nan, tv_f[col]))
+    append = need & conv_f
+    closed = status == CLOSED_LOOP
+    j = i + 1
+    row_u = jnp.where(closed, u_last + wrap(buf["U"][0] - u_last), u_f)
+    row_t = jnp.where(closed, buf["T"][0], t_f)
+    row_tv = jnp.where(closed, buf["TV"][0], tv_f)
+    row_lam = jnp.where(closed, buf["LAM"][0], lam_f)
+    row_nu = jnp.where(closed, buf["NU"][0], nu_f)
+    row_ty = jnp.where(closed, buf["TY"][0], ty_f)
+    add = append | closed
+    for key, val in (("U", row_u), ("T", row_t), ("TV", row_tv), ("LAM", row_lam),
+                     ("NU", row_nu), ("TY", row_ty)):
+        buf[key] = buf[key].at[j].set(jnp.where(add, val, buf[key][j]))
+    count = jnp.where(status == START_FAILED, 0, jnp.where(add, i + 2, i + 1)).astype(jnp.int32)
+
+    # ---- events ---------------------------------------------------------------------
+    ev, n_ref = _events(prob, ctx, st, buf, count, E, L, status, is_bnd & append, u_f, lam_f)
+
+    return Branch(
+        param=buf["U"][:, n], x=buf["U"][:, :n], eigvals=buf["LAM"], n_unstable=buf["NU"],
+        type=buf["TY"], count=count, status=status, status_backward=jnp.int32(NOT_RUN),
+        events=ev,
+        stats={"steps": i, "rejected": c["rejected"], "newton_iterations": c["newton"],
+               "refine_iterations": n_ref + it_f, "loop_iterations": c["iters"]},
+        states=model.states, param_name=prob.param,
+        level_exprs=tuple(lev.expr for lev in prob.levels),
+    )
+
+
+def _refine_end_regular(ctx_e, u_last, t_last, u_exit, is_end, col_e, shift_e, f_exit, need,
+                        target):
+    """End-point refinement for a model with a desingularized field: the boundary point
+    is found on ``f_regular`` (where ``domain = 0`` is a regular point), the parameter end
+    on the field itself."""
+    iters = jnp.where(need, ctx_e.s.refine_iters, 0)
+    a = _refine(ctx_e, u_last, t_last, u_exit, col_e, shift_e, False, iters, regular=False,
+                f_hi=f_exit)
+    b = _refine(ctx_e, u_last, t_last, u_exit, C_DOM, target, False, iters, regular=True)
+    return tuple(jnp.where(is_end, x, y) for x, y in zip(a, b))
+
+
+def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
+    n = prob.model.n
+    S = st.max_steps
+    TV, NU = buf["TV"], buf["NU"]
+    a, b = TV[:-1], TV[1:]
+    idx = jnp.arange(S - 1)
+    pair = idx + 1 < count
+    fin = jnp.isfinite(a) & jnp.isfinite(b)
+    sc = ((a < 0) != (b < 0)) & fin & pair[:, None]
+    same_side = ((a[:, C_DOM] < 0) == (b[:, C_DOM] < 0)) & (
+        jnp.minimum(jnp.abs(a[:, C_DOM]), jnp.abs(b[:, C_DOM])) >= st.boundary)
+    nu_a, nu_b = NU[:-1], NU[1:]
+    eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
+    dstab = nu_a != nu_b
+    # detectors: (kind, column, bisect, level index)
+    dets = [(K_FOLD, C_FOLD, False, -1), (K_HOPF, C_HOPF, False, -1), (K_BP, C_BP, False, -1),
+            (K_STAB, C_CRIT, False, -1), (K_TYPE, C_TYPE, False, -1)]
+    masks = [sc[:, C_FOLD], sc[:, C_HOPF] & eig_ok & dstab, sc[:, C_BP],
+             eig_ok & dstab, sc[:, C_TYPE] & eig_ok]
+    if prob.through_singular:
+        dets.append((K_BOUNDARY, C_DOM, False, -1))
+        masks.append(sc[:, C_DOM])
+    for jl in range(L):
+        cg, cd = C_LEV + jl, C_LEV + L + jl
+        dets.append((K_LEVEL, cg, False, jl))
+        masks.append(sc[:, cg])
+        dets.append((-K_LEVEL, cd, False, jl))  # touch: extremum of g along the branch
+        small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
+        masks.append(sc[:, cd] & ~sc[:, cg] & small)
+    D = len(dets)
+    M = jnp.stack(masks, axis=1).reshape(-1)
+    found = jnp.nonzero(M, size=E, fill_value=0)[0]
+    n_found = jnp.minimum(jnp.sum(M), E)
+    kinds = jnp.array([d[0] for d in dets], jnp.int32)
+    cols = jnp.array([d[1] for d in dets], jnp.int32)
+    bis = jnp.array([d[2] for d in dets], bool)
+    levi = jnp.array([d[3] for d in dets], jnp.int32)
+
+    empty = Events(
+        kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
+        x=jnp.full((E, n), jnp.nan), eigvals=jnp.full((E, n), jnp.nan + 0j),
+        bracket=jnp.full((E, 2), jnp.nan), converged=jnp.zeros((E,), bool),
+        level=jnp.full((E,), -1, jnp.int32), step=jnp.full((E,), -1, jnp.int32),
+        count=jnp.zeros((), jnp.int32),
+    )
+
+    def refine_one(k, carry):
+        ev, n_it = carry
+        flat = found[k]
+        step, d = (flat // D).astype(jnp.int32), (flat % D).astype(jnp.int32)
+        u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
+        col = cols[d]
+        shift = 0.0
+        v, t, conv, it, _ = _refine(ctx, u0, t0, u1, col, shift, bis[d], st.refine_iters,
+                                    f_lo=TV[step, col] - shift, f_hi=TV[step + 1, col] - shift)
+        _, A, bp = ctx.tangent(v, t0)
+        lam, _, _, tv = ctx.point(v, t, A, bp)
+        kind = kinds[d]
+        touch = kind < 0
+        keep = jnp.where(touch, jnp.abs(tv[jnp.maximum(col - L, 0)]) <= st.touch_tol, True)
+        kind = jnp.where(keep, jnp.abs(kind), 0)
+        ev = Events(
+            kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
+            x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
+            bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
+            converged=ev.converged.at[k].set(conv), level=ev.level.at[k].set(levi[d]),
+            step=ev.step.at[k].set(step), count=ev.count,
+        )
+        return ev, n_it + it
+
+    ev, n_ref = lax.fori_loop(0, n_found, refine_one, (empty, jnp.zeros((), jnp.int32)))
+
+    # end-of-branch events: the singular boundary, and levels reached exactly there
+    extra = [(K_BOUNDARY, -1, bnd_end)]
+    x_f, q_f = u_f[:n], ctx.q(u_f[n])
+    for jl, lev in enumerate(prob.levels):
+        g = jnp.abs(lev.fn(x_f, q_f))
+        dup = jnp.any((ev.kind == K_LEVEL) & (ev.level == jl)
+                      & (jnp.abs(ev.param - u_f[n]) <= 1e-9 * (1 + jnp.abs(u_f[n]))))
+        extra.append((K_LEVEL, jl, bnd_end & (g <= st.touch_tol) & ~dup))
+    last = count - 1
+    for kind, jl, flag in extra:
+        slot = jnp.minimum(n_found, E - 1)
+        put = flag & (n_found < E)
+        ev = Events(
+            kind=ev.kind.at[slot].set(jnp.where(put, kind, ev.kind[slot])),
+            param=ev.param.at[slot].set(jnp.where(put, u_f[n], ev.param[slot])),
+            x=ev.x.at[slot].set(jnp.where(put, x_f, ev.x[slot])),
+            eigvals=ev.eigvals.at[slot].set(jnp.where(put, lam_f, ev.eigvals[slot])),
+            bracket=ev.bracket.at[slot].set(
+                jnp.where(put, jnp.stack([buf["U"][jnp.maximum(last - 1, 0), n], u_f[n]]),
+                          ev.bracket[slot])),
+            converged=ev.converged.at[slot].set(jnp.where(put, True, ev.converged[slot])),
+            level=ev.level.at[slot].set(jnp.where(put, jl, ev.level[slot])),
+            step=ev.step.at[slot].set(jnp.where(put, last, ev.step[slot])),
+            count=ev.count,
+        )
+        n_found = n_found + put.astype(n_found.dtype)
+
+    # compact: drop rejected (kind 0) slots, keep order
+    valid = ev.kind > 0
+    order = jnp.argsort(~valid, stable=True)
+    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, ev)
+    ev = eqx.tree_at(lambda e: e.count, ev, jnp.sum(valid).astype(jnp.int32))
+    return ev, n_ref
+

@@ -1,0 +1,87 @@
+"""User level functions ``g(x, p) = 0`` of state and parameters (``"k=1"``, ``"r=0.5"``)."""
+
+from __future__ import annotations
+
+import ast
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+
+from ..models import Model, ModelError
+
+__all__ = ["Level", "parse_level"]
+
+_FUNCS = {
+    name: getattr(jnp, name)
+    for name in ("sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "sqrt", "exp",
+                 "log", "abs", "sinh", "cosh", "tanh", "minimum", "maximum")
+}
+_FUNCS.update({"asin": jnp.arcsin, "acos": jnp.arccos, "atan": jnp.arctan, "pi": jnp.pi})
+
+
+@dataclass(frozen=True)
+class Level:
+    """A level function: an event is reported where ``fn(x, p)`` crosses (or touches) zero.
+
+    Arguments:
+        expr: the text shown in results (``"k=1"``).
+        fn: ``fn(x, p) -> scalar``.
+    """
+
+    expr: str
+    fn: Callable
+
+
+def _compile_side(text: str, names: set, where: str):
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as e:
+        raise ModelError(f"cannot parse level expression {where!r}: {e.msg}") from None
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id not in names and node.id not in _FUNCS:
+            raise ModelError(
+                f"unknown name {node.id!r} in level expression {where!r}; use state or "
+                f"parameter names ({', '.join(sorted(names))}) and functions "
+                f"({', '.join(sorted(_FUNCS))})"
+            )
+        if isinstance(node, (ast.Attribute, ast.Subscript, ast.Lambda)):
+            raise ModelError(f"level expression {where!r} may only use names, numbers, "
+                             "arithmetic and functions")
+    return compile(tree, "<level>", "eval")
+
+
+def parse_level(model: Model, spec) -> Level:
+    """A :class:`Level` from ``"EXPR=VALUE"`` text, a callable ``g(x, p)`` or a Level.
+
+    ``EXPR`` and ``VALUE`` are expressions in the model's state and parameter names, e.g.
+    ``"k=1"``, ``"r=0.5"``, ``"r*cos(phi)=0.25"``, ``"V=a*omega"``.
+    """
+    if isinstance(spec, Level):
+        return spec
+    if callable(spec):
+        return Level(getattr(spec, "__name__", "level"), spec)
+    return _parse_text(model, str(spec).replace(" ", ""))
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_text(model: Model, text: str) -> Level:
+    # cached so that the same expression gives the same (hashable) Level: no recompiles
+    if text.count("=") != 1:
+        raise ModelError(f"level expression {text!r} must have the form EXPR=VALUE, e.g. k=1")
+    lhs, rhs = text.split("=")
+    names = set(model.states) | set(model.params)
+    code_l = _compile_side(lhs, names, text)
+    code_r = _compile_side(rhs, names, text)
+    states = model.states
+
+    def fn(x, p):
+        env = dict(_FUNCS)
+        env.update(p)
+        env.update({s: x[i] for i, s in enumerate(states)})
+        return jnp.asarray(eval(code_l, {"__builtins__": {}}, env), jnp.float64) - jnp.asarray(
+            eval(code_r, {"__builtins__": {}}, env), jnp.float64
+        )
+
+    return Level(text, fn)

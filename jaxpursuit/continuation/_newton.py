@@ -1,0 +1,52 @@
+"""The one Newton method of jaxpursuit (square systems, small dense Jacobians by autodiff)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from ..linalg import solve_det
+
+__all__ = ["newton", "value_and_jacobian"]
+
+
+def value_and_jacobian(G, v):
+    """``(G(v), dG/dv)`` with one primal evaluation (forward mode)."""
+    jac, val = jax.jacfwd(lambda w: (G(w), G(w)), has_aux=True)(v)
+    return val, jac
+
+
+def newton(G, v0, tol, max_iter):
+    """Solve ``G(v) = 0`` for square ``G`` by Newton's method.
+
+    Arguments:
+        G: ``R^m -> R^m``, a pure JAX function.
+        v0: the starting guess, shape ``(m,)``.
+        tol: converged when the Newton step satisfies ``|dv|_inf <= tol (1 + |v|_inf)``
+            (the step is applied, so the result is accurate to about ``tol**2``).
+        max_iter: at most this many iterations (a traced value).
+
+    Returns:
+        ``(v, converged, iterations)``. A non-finite iterate stops the iteration with
+        ``converged = False``.
+    """
+
+    def cond(c):
+        _, it, conv, ok = c
+        return (it < max_iter) & ~conv & ok
+
+    def body(c):
+        v, it, _, _ = c
+        g, J = value_and_jacobian(G, v)
+        dv, _ = solve_det(J, -g)
+        v_new = v + dv
+        ok = jnp.all(jnp.isfinite(v_new))
+        conv = ok & (jnp.max(jnp.abs(dv)) <= tol * (1.0 + jnp.max(jnp.abs(v_new))))
+        v_new = jnp.where(ok, v_new, v)
+        return v_new, it + 1, conv, ok
+
+    v, it, conv, ok = lax.while_loop(
+        cond, body, (v0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), jnp.ones((), bool))
+    )
+    return v, conv & ok, it

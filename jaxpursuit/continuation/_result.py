@@ -1,0 +1,237 @@
+"""Settings, statuses and the ``Branch`` result of a continuation."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..stability import TYPES
+
+__all__ = ["Settings", "STATUS", "status_message", "EVENT_KINDS", "Branch", "Events"]
+
+
+def _f64(x):
+    return jnp.asarray(x, dtype=jnp.float64)
+
+
+def _i32(x):
+    return jnp.asarray(x, dtype=jnp.int32)
+
+
+class Settings(eqx.Module):
+    """Continuation settings. Every field but ``max_steps`` and ``max_events`` is a traced
+    value: changing it does not recompile.
+
+    Arguments:
+        ds: initial pseudo-arclength step.
+        ds_min, ds_max: step bounds; a step that must shrink below ``ds_min`` stops the
+            branch with status ``step_collapse``.
+        max_steps: size of the point buffers (static: it fixes array shapes).
+        max_events: size of the event buffer (static).
+        newton_tol: Newton stops when its step is below ``newton_tol (1 + |u|)``.
+        max_newton: Newton iterations per corrector call.
+        easy_newton: a step that converged in at most this many iterations grows by
+            ``grow``; a failed one shrinks by ``shrink``.
+        max_angle: largest accepted angle (radians) between consecutive tangents.
+        boundary: the branch stops where the model's domain function drops below this
+            (the singular line ``r = 0``), unless continuing through it.
+        refine_tol: event refinement stops when its bracket is below this (relative).
+        refine_iters: at most this many secant/bisection iterations per event.
+        hyperbolic_rtol: a real part below ``rtol (1 + max|lambda|)`` counts as zero.
+        touch_tol: a level function whose extremum along the branch (or whose value at a
+            refined end point) is within ``touch_tol`` of zero is reported as reached.
+    """
+
+    ds: jax.Array = eqx.field(default=0.01, converter=_f64)
+    ds_min: jax.Array = eqx.field(default=1e-9, converter=_f64)
+    ds_max: jax.Array = eqx.field(default=0.05, converter=_f64)
+    max_steps: int = eqx.field(default=512, static=True)
+    max_events: int = eqx.field(default=16, static=True)
+    newton_tol: jax.Array = eqx.field(default=1e-10, converter=_f64)
+    max_newton: jax.Array = eqx.field(default=10, converter=_i32)
+    easy_newton: jax.Array = eqx.field(default=3, converter=_i32)
+    grow: jax.Array = eqx.field(default=1.5, converter=_f64)
+    shrink: jax.Array = eqx.field(default=0.5, converter=_f64)
+    max_angle: jax.Array = eqx.field(default=0.25, converter=_f64)
+    boundary: jax.Array = eqx.field(default=1e-6, converter=_f64)
+    refine_tol: jax.Array = eqx.field(default=1e-14, converter=_f64)
+    refine_iters: jax.Array = eqx.field(default=60, converter=_i32)
+    hyperbolic_rtol: jax.Array = eqx.field(default=1e-10, converter=_f64)
+    touch_tol: jax.Array = eqx.field(default=1e-7, converter=_f64)
+
+    def check(self) -> None:
+        """Raise ``ValueError`` naming the setting if a concrete value is out of range."""
+        def val(name):
+            v = getattr(self, name)
+            return None if isinstance(v, jax.core.Tracer) else float(np.max(np.asarray(v)))
+
+        rules = {
+            "ds": (0, None), "ds_min": (0, None), "ds_max": (0, None), "newton_tol": (0, None),
+            "max_newton": (1, None), "easy_newton": (0, None), "grow": (1, None),
+            "shrink": (0, 1), "max_angle": (0, 3.1416), "boundary": (0, None),
+            "refine_tol": (0, None), "refine_iters": (1, None),
+            "hyperbolic_rtol": (0, None), "touch_tol": (0, None),
+        }
+        for name, (lo, hi) in rules.items():
+            v = val(name)
+            if v is None:
+                continue
+            if not np.isfinite(v) or v <= lo or (hi is not None and v > hi):
+                rng = f"({lo}, {hi if hi is not None else 'inf'}" + ("]" if hi else ")")
+                raise ValueError(f"setting {name!r} = {v} is outside the allowed range {rng}")
+        lo_, hi_ = val("ds_min"), val("ds_max")
+        if lo_ is not None and hi_ is not None and lo_ > hi_:
+            raise ValueError(f"setting ds_min = {lo_} exceeds ds_max = {hi_}")
+        if self.max_steps < 3:
+            raise ValueError(f"setting max_steps = {self.max_steps} must be at least 3")
+        if self.max_events < 1:
+            raise ValueError(f"setting max_events = {self.max_events} must be at least 1")
+
+
+#: Branch statuses, by integer code.
+STATUS = (
+    "not_run",
+    "reached_end",
+    "max_steps",
+    "step_collapse",
+    "boundary",
+    "nonfinite",
+    "closed_loop",
+    "start_failed",
+)
+NOT_RUN, REACHED_END, MAX_STEPS, STEP_COLLAPSE, BOUNDARY, NONFINITE, CLOSED_LOOP, START_FAILED = (
+    range(8)
+)
+_MESSAGES = (
+    "this direction was not run",
+    "reached the end value of the continuation parameter",
+    "used all max_steps points (raise max_steps)",
+    "the step size fell below ds_min: Newton did not converge (a sharp turn, or the "
+    "branch ends)",
+    "reached the singular boundary of the model's domain (r -> 0): engagement",
+    "the vector field or its Jacobian became non-finite",
+    "the branch returned to its start point (a closed curve)",
+    "the start point is not an equilibrium: Newton did not converge from the guess "
+    "(give another start state, or check that an equilibrium exists at this parameter)",
+)
+
+
+def status_message(code: int) -> str:
+    return f"{STATUS[int(code)]}: {_MESSAGES[int(code)]}"
+
+
+#: Event kinds, by integer code (0 = empty slot).
+EVENT_KINDS = (
+    "none",
+    "fold",
+    "hopf",
+    "branch_point",
+    "stability_change",
+    "type_change",
+    "level",
+    "boundary",
+)
+
+
+class Events(eqx.Module):
+    """Refined special points of a branch, in fixed-size buffers (``count`` valid).
+
+    ``kind`` indexes :data:`EVENT_KINDS`; ``bracket`` holds the parameter values of the two
+    branch points that bracketed the event; ``level`` is the index of the level expression
+    for ``level`` events (else -1); ``converged`` says whether the refinement converged.
+    """
+
+    kind: jax.Array
+    param: jax.Array
+    x: jax.Array
+    eigvals: jax.Array
+    bracket: jax.Array
+    converged: jax.Array
+    level: jax.Array
+    step: jax.Array
+    count: jax.Array
+
+
+class Branch(eqx.Module):
+    """A continuation branch: fixed-size buffers padded to ``max_steps`` (``count`` valid).
+
+    Fields: ``param`` (the continued parameter), ``x`` (states), ``eigvals`` (of the
+    original field's Jacobian, NaN where undefined), ``n_unstable`` (-1 where undefined),
+    ``type`` (index into :data:`jaxpursuit.stability.TYPES`), ``count``, ``status``
+    (index into :data:`STATUS`, for the requested direction), ``status_backward`` (the
+    other direction, when both were run), ``events`` (:class:`Events`), and ``stats``
+    (``steps``, ``rejected``, ``newton_iterations``, ``refine_iterations``).
+    """
+
+    param: jax.Array
+    x: jax.Array
+    eigvals: jax.Array
+    n_unstable: jax.Array
+    type: jax.Array
+    count: jax.Array
+    status: jax.Array
+    status_backward: jax.Array
+    events: Events
+    stats: dict
+    states: tuple = eqx.field(static=True)
+    param_name: str = eqx.field(static=True)
+    level_exprs: tuple = eqx.field(static=True)
+
+    # -- host-side views (single branch, not batched) ----------------------------------
+    def _np(self, a):
+        return np.asarray(a)[: int(self.count)]
+
+    @property
+    def message(self) -> str:
+        msg = status_message(int(self.status))
+        if int(self.status_backward) != NOT_RUN:
+            msg += f"; backward: {status_message(int(self.status_backward))}"
+        return msg
+
+    def rows(self) -> list[dict]:
+        """One dict per valid point: parameter, states, eigenvalues, n_unstable, type."""
+        if np.ndim(self.count) != 0:
+            raise ValueError("rows() is for a single branch; index a batched Branch first")
+        P, X, L = self._np(self.param), self._np(self.x), self._np(self.eigvals)
+        NU, TY = self._np(self.n_unstable), self._np(self.type)
+        out = []
+        for i in range(len(P)):
+            row = {self.param_name: float(P[i])}
+            row.update({s: float(X[i, j]) for j, s in enumerate(self.states)})
+            for j in range(L.shape[1]):
+                row[f"eig{j}_re"] = float(L[i, j].real)
+                row[f"eig{j}_im"] = float(L[i, j].imag)
+            row["n_unstable"] = int(NU[i])
+            row["type"] = TYPES[int(TY[i])]
+            out.append(row)
+        return out
+
+    def event_list(self) -> list[dict]:
+        """The valid events as JSON-ready dicts (``kind``, ``param``, ``state``, ...)."""
+        if np.ndim(self.count) != 0:
+            raise ValueError("event_list() is for a single branch; index a batched Branch first")
+        e = self.events
+        n = int(e.count)
+        out = []
+        for i in range(n):
+            kind = EVENT_KINDS[int(e.kind[i])]
+            lam = np.asarray(e.eigvals[i])
+            d = {
+                "kind": kind,
+                "param": float(e.param[i]),
+                "param_name": self.param_name,
+                "state": {s: float(e.x[i, j]) for j, s in enumerate(self.states)},
+                "eigenvalues": [[float(z.real), float(z.imag)] for z in lam],
+                "bracket": [float(e.bracket[i, 0]), float(e.bracket[i, 1])],
+                "converged": bool(e.converged[i]),
+                "step": int(e.step[i]),
+            }
+            if kind == "level":
+                d["expr"] = self.level_exprs[int(e.level[i])]
+            out.append(d)
+        return out
+
+    def events_of(self, kind: str) -> list[dict]:
+        return [e for e in self.event_list() if e["kind"] == kind]

@@ -1,0 +1,233 @@
+"""Small dense linear algebra, unrolled for the tiny systems of pursuit models.
+
+Under ``jax.vmap`` over many lanes, LAPACK calls on 3x3 or 4x4 matrices are dominated by
+per-call overhead. Here each matrix entry is a scalar of the (batched) computation, so a
+solve or an eigenvalue computation becomes a short sequence of elementwise vector
+operations over the whole batch. For ``n`` above :data:`UNROLL_MAX` the LAPACK routines of
+``jnp.linalg`` are used (``eig`` is CPU-only in JAX). ``benchmarks/bench_linalg.py``
+measures both.
+
+Everything is float64; eigenvalues are complex128, sorted by decreasing real part, then
+decreasing imaginary part.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+__all__ = [
+    "solve_det",
+    "solve",
+    "det",
+    "eigvals",
+    "char_poly",
+    "hopf_test",
+    "discriminant",
+    "UNROLL_MAX",
+]
+
+UNROLL_MAX = 6
+
+
+def _solve_det_unrolled(A, b):
+    n = A.shape[0]
+    rows = [[A[i, j] for j in range(n)] + [b[i]] for i in range(n)]
+    sign = jnp.ones((), A.dtype)
+    for k in range(n):
+        # partial pivoting by pairwise selects: after this, |rows[k][k]| is the column max
+        for i in range(k + 1, n):
+            take = jnp.abs(rows[i][k]) > jnp.abs(rows[k][k])
+            rk, ri = rows[k], rows[i]
+            rows[k] = [jnp.where(take, y, x) for x, y in zip(rk, ri)]
+            rows[i] = [jnp.where(take, x, y) for x, y in zip(rk, ri)]
+            sign = jnp.where(take, -sign, sign)
+        piv = rows[k][k]
+        for i in range(k + 1, n):
+            fac = rows[i][k] / piv
+            rows[i] = [rows[i][j] - fac * rows[k][j] if j > k else rows[i][j] for j in range(n + 1)]
+    d = sign
+    for k in range(n):
+        d = d * rows[k][k]
+    x = [None] * n
+    for k in reversed(range(n)):
+        s = rows[k][n]
+        for j in range(k + 1, n):
+            s = s - rows[k][j] * x[j]
+        x[k] = s / rows[k][k]
+    return jnp.stack(x), d
+
+
+def solve_det(A, b):
+    """Solve ``A x = b`` for one right-hand side and return ``(x, det A)``.
+
+    Arguments:
+        A: ``(n, n)`` float64 matrix.
+        b: ``(n,)`` right-hand side.
+
+    Returns:
+        ``(x, det)``; a singular ``A`` gives non-finite ``x`` (callers check).
+    """
+    n = A.shape[-1]
+    if n <= UNROLL_MAX:
+        return _solve_det_unrolled(A, b)
+    return jnp.linalg.solve(A, b), jnp.linalg.det(A)
+
+
+def solve(A, b):
+    return solve_det(A, b)[0]
+
+
+def det(A):
+    n = A.shape[-1]
+    if n == 1:
+        return A[0, 0]
+    if n == 2:
+        return A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    if n == 3:
+        return (
+            A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
+            - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+            + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0])
+        )
+    if n <= UNROLL_MAX:
+        return _solve_det_unrolled(A, jnp.zeros(n, A.dtype))[1]
+    return jnp.linalg.det(A)
+
+
+def char_poly(J):
+    """Coefficients ``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``, for n <= 3."""
+    n = J.shape[-1]
+    tr = jnp.trace(J)
+    if n == 1:
+        return (-tr,)
+    if n == 2:
+        return (-tr, det(J))
+    if n == 3:
+        m2 = (
+            J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+            + J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
+            + J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+        )
+        return (-tr, m2, -det(J))
+    raise ValueError("char_poly is only unrolled for n <= 3")
+
+
+def _quadratic_roots(b, c, disc=None):
+    """Roots of ``l^2 + b l + c`` as complex128, the larger real part first."""
+    if disc is None:
+        disc = b * b - 4.0 * c
+    sq = jnp.sqrt(jnp.abs(disc))
+    real = disc >= 0
+    # stable real roots: q = -(b + sign(b) sq)/2, roots q and c/q
+    sgn = jnp.where(b >= 0, 1.0, -1.0)
+    q = -0.5 * (b + sgn * sq)
+    q_safe = jnp.where(q == 0, 1.0, q)
+    r1 = jnp.where(q == 0, 0.5 * sq, q)
+    r2 = jnp.where(q == 0, -0.5 * sq, c / q_safe)
+    hi = jnp.maximum(r1, r2)
+    lo = jnp.minimum(r1, r2)
+    re_c = -0.5 * b
+    im_c = 0.5 * sq
+    l1 = jnp.where(real, hi + 0j, re_c + 1j * im_c)
+    l2 = jnp.where(real, lo + 0j, re_c - 1j * im_c)
+    return l1, l2
+
+
+def _cubic_real_root(c2, c1, c0):
+    """One real root of ``l^3 + c2 l^2 + c1 l + c0``: the largest in magnitude, polished."""
+    p = c1 - c2 * c2 / 3.0
+    q = 2.0 * c2**3 / 27.0 - c2 * c1 / 3.0 + c0
+    D = q * q / 4.0 + p**3 / 27.0
+    # one real root (D > 0): stable Cardano
+    sqD = jnp.sqrt(jnp.maximum(D, 0.0))
+    sgn = jnp.where(q >= 0, 1.0, -1.0)
+    A = -sgn * jnp.cbrt(jnp.abs(q) / 2.0 + sqD)
+    A_safe = jnp.where(A == 0, 1.0, A)
+    t_one = jnp.where(A == 0, 0.0, A - p / (3.0 * A_safe))
+    # three real roots (D <= 0): trigonometric form
+    p_neg = jnp.minimum(p, -1e-300)
+    m = 2.0 * jnp.sqrt(-p_neg / 3.0)
+    arg = jnp.clip(3.0 * q / (p_neg * m), -1.0, 1.0)
+    th = jnp.arccos(arg) / 3.0
+    ts = [m * jnp.cos(th - 2.0 * jnp.pi * j / 3.0) for j in range(3)]
+    lams = [t - c2 / 3.0 for t in ts]
+    big = lams[0]
+    for lam in lams[1:]:
+        big = jnp.where(jnp.abs(lam) > jnp.abs(big), lam, big)
+    lam = jnp.where(D > 0, t_one - c2 / 3.0, big)
+    for _ in range(2):  # Newton polish on the polynomial
+        f = ((lam + c2) * lam + c1) * lam + c0
+        fp = (3.0 * lam + 2.0 * c2) * lam + c1
+        step = jnp.where(fp != 0, f / jnp.where(fp != 0, fp, 1.0), 0.0)
+        lam = jnp.where(jnp.isfinite(step), lam - step, lam)
+    return lam
+
+
+def _sort(lams):
+    lam = jnp.stack(lams)
+    order = jnp.lexsort((-lam.imag, -lam.real))
+    return lam[order]
+
+
+def eigvals(J):
+    """Eigenvalues of a real square matrix, complex128, sorted by decreasing real part.
+
+    Closed forms for ``n <= 3`` (the quadratic with a cancellation-free discriminant; the
+    cubic's largest real root, polished by Newton, then deflation), LAPACK beyond.
+    """
+    n = J.shape[-1]
+    if n == 1:
+        return J[0, 0][None] + 0j
+    if n == 2:
+        a, b, c, d = J[0, 0], J[0, 1], J[1, 0], J[1, 1]
+        disc = (a - d) ** 2 + 4.0 * b * c
+        l1, l2 = _quadratic_roots(-(a + d), a * d - b * c, disc)
+        return jnp.stack([l1, l2])
+    if n == 3:
+        c2, c1, c0 = char_poly(J)
+        l1 = _cubic_real_root(c2, c1, c0)
+        bq = c2 + l1
+        cq = c1 + l1 * bq
+        l2, l3 = _quadratic_roots(bq, cq)
+        return _sort([l1 + 0j, l2, l3])
+    lam = jnp.linalg.eigvals(J)
+    order = jnp.lexsort((-lam.imag, -lam.real))
+    return lam[order]
+
+
+def hopf_test(J, lam=None):
+    """Product of ``lambda_i + lambda_j`` over ``i < j``: zero at a Hopf point (or a neutral
+    saddle), changes sign when a complex pair crosses the imaginary axis. Real polynomial in
+    the entries of ``J`` for ``n <= 3``."""
+    n = J.shape[-1]
+    if n == 1:
+        return jnp.ones((), J.dtype)
+    if n == 2:
+        return jnp.trace(J)
+    if n == 3:
+        c2, c1, c0 = char_poly(J)
+        return c0 - c1 * c2
+    lam = eigvals(J) if lam is None else lam
+    i, j = jnp.triu_indices(n, 1)
+    return jnp.real(jnp.prod(lam[i] + lam[j]))
+
+
+def discriminant(J, lam=None):
+    """Discriminant of the characteristic polynomial, ``prod_{i<j} (lambda_i - lambda_j)^2``.
+
+    Its sign is ``(-1)^(number of complex pairs)``: it changes sign where a complex pair
+    becomes two real eigenvalues (a focus becomes a node). Polynomial in ``J`` for n <= 3.
+    """
+    n = J.shape[-1]
+    if n == 1:
+        return jnp.ones((), J.dtype)
+    if n == 2:
+        return (J[0, 0] - J[1, 1]) ** 2 + 4.0 * J[0, 1] * J[1, 0]
+    if n == 3:
+        c2, c1, c0 = char_poly(J)
+        return (
+            18.0 * c2 * c1 * c0 - 4.0 * c2**3 * c0 + c2**2 * c1**2 - 4.0 * c1**3 - 27.0 * c0**2
+        )
+    lam = eigvals(J) if lam is None else lam
+    i, j = jnp.triu_indices(n, 1)
+    return jnp.real(jnp.prod((lam[i] - lam[j]) ** 2))

@@ -1,0 +1,240 @@
+"""The model API: a vector field ``f(x, p)`` with names, defaults, units and a domain."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["Param", "Model", "ModelError"]
+
+
+class ModelError(ValueError):
+    """Bad input to a model: an unknown name, a non-finite value or one out of range."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A model parameter: its default value, unit, meaning and allowed range.
+
+    Arguments:
+        default: the value used when none is given.
+        unit: the unit as text (``"m"``, ``"rad/s"``, ``"-"`` for nondimensional).
+        description: what the parameter means, in a few words.
+        lower, upper: the allowed range.
+        lower_open, upper_open: whether the bounds themselves are excluded
+            (``lower=0, lower_open=True`` means strictly positive).
+    """
+
+    default: float
+    unit: str = "-"
+    description: str = ""
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = False
+    upper_open: bool = False
+
+    def range_text(self) -> str:
+        lo = "(" if self.lower_open or self.lower == -math.inf else "["
+        hi = ")" if self.upper_open or self.upper == math.inf else "]"
+        return f"{lo}{self.lower:g}, {self.upper:g}{hi}"
+
+    def admits(self, value: float) -> bool:
+        if self.lower_open and not value > self.lower:
+            return False
+        if not self.lower_open and not value >= self.lower:
+            return False
+        if self.upper_open and not value < self.upper:
+            return False
+        if not self.upper_open and not value <= self.upper:
+            return False
+        return True
+
+
+def positive(default: float, unit: str, description: str) -> Param:
+    """A strictly positive parameter."""
+    return Param(default, unit, description, lower=0.0, lower_open=True)
+
+
+def _is_concrete(value) -> bool:
+    return not isinstance(value, jax.core.Tracer)
+
+
+class Model:
+    """A vector field ``dx/dt = f(x, p)`` and what is known about it.
+
+    Arguments:
+        name: short name used on the command line (``paper3d``).
+        f: the vector field, a pure JAX function ``f(x, p) -> dx`` of the state vector ``x``
+            (shape ``(n,)``) and the parameter dictionary ``p`` (name -> float64 scalar).
+        states: the state names, in the order of ``x``.
+        params: parameter name -> :class:`Param` (or a plain default value).
+        domain: optional ``domain(x, p) -> scalar``, positive where ``f`` is defined
+            (``r`` for pure pursuit, whose field is singular at ``r = 0``).
+        f_regular: optional desingularized field with the same zero set as ``f`` where
+            ``domain > 0`` and smooth across ``domain = 0`` (for pure pursuit: the singular
+            component multiplied by ``r``). Used by ``through_singular`` continuation and
+            to refine the end point at the singular boundary.
+        equilibrium: optional closed form ``equilibrium(p) -> x`` of one equilibrium, used
+            to start continuation; it may return NaN where none exists.
+        guess: a default initial guess for Newton when there is no closed form.
+        state_units: the unit of each state.
+        time: the independent variable (``"psi"`` for the rotating nondimensional frame,
+            ``"t"`` in seconds for the real-time forms).
+        description: one line on what the model is.
+        derived: optional ``derived(p) -> dict`` of named derived constants (C1, C2, ...).
+        levels: level expressions of interest by default (e.g. ``("k=1",)``).
+        periodic: state name -> period for angle-like states (``{"phi": 2 pi}``): a branch
+            that comes back to its start modulo the period is a closed curve.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        f: Callable,
+        states: tuple[str, ...],
+        params: Mapping[str, Param | float],
+        *,
+        domain: Callable | None = None,
+        f_regular: Callable | None = None,
+        equilibrium: Callable | None = None,
+        guess: tuple[float, ...] | None = None,
+        state_units: tuple[str, ...] | None = None,
+        time: str = "t",
+        description: str = "",
+        derived: Callable | None = None,
+        levels: tuple[str, ...] = (),
+        periodic: Mapping[str, float] | None = None,
+    ):
+        if not states:
+            raise ModelError("a model needs at least one state")
+        if len(set(states)) != len(states):
+            raise ModelError(f"state names must be unique, got {states}")
+        self.name = name
+        self.f = f
+        self.states = tuple(states)
+        self.params = {k: v if isinstance(v, Param) else Param(float(v)) for k, v in params.items()}
+        clash = set(self.states) & set(self.params)
+        if clash:
+            raise ModelError(f"names used both as state and parameter: {sorted(clash)}")
+        self.domain = domain
+        self.f_regular = f_regular
+        self.equilibrium = equilibrium
+        self.guess = tuple(guess) if guess is not None else (1.0,) * len(self.states)
+        if len(self.guess) != len(self.states):
+            raise ModelError(f"guess has {len(self.guess)} values for {len(self.states)} states")
+        self.state_units = tuple(state_units) if state_units else ("-",) * len(self.states)
+        self.time = time
+        self.description = description
+        self.derived = derived
+        self.levels = tuple(levels)
+        self.periodic = dict(periodic or {})
+        for s in self.periodic:
+            if s not in self.states:
+                raise ModelError(f"periodic state {s!r} is not a state of model {name!r}")
+
+    # -- parameters ---------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.states)
+
+    def defaults(self) -> dict[str, float]:
+        return {k: v.default for k, v in self.params.items()}
+
+    def check_name(self, name: str, what: str = "parameter") -> None:
+        if name not in self.params:
+            raise ModelError(
+                f"unknown {what} {name!r} for model {self.name!r}; "
+                f"its parameters are: {', '.join(self.params)}"
+            )
+
+    def check_value(self, name: str, value) -> None:
+        """Raise :class:`ModelError` if a concrete value is non-finite or out of range."""
+        self.check_name(name)
+        if not _is_concrete(value):
+            return
+        arr = np.asarray(value, dtype=float)
+        spec = self.params[name]
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            raise ModelError(
+                f"parameter {name!r} of model {self.name!r} must be finite, got {arr[bad].flat[0]}"
+                f"; allowed range {spec.range_text()}"
+            )
+        ok = np.vectorize(spec.admits)(arr) if arr.ndim else spec.admits(float(arr))
+        if not np.all(ok):
+            badv = arr[~np.asarray(ok)].flat[0] if arr.ndim else float(arr)
+            raise ModelError(
+                f"parameter {name!r} of model {self.name!r} is {badv:g}; "
+                f"allowed range {spec.range_text()} ({spec.unit}: {spec.description})"
+            )
+
+    def parameters(self, overrides: Mapping | None = None, **kw) -> dict:
+        """The full parameter dictionary: defaults updated with ``overrides``, as float64.
+
+        Unknown names, NaN/inf and out-of-range values raise :class:`ModelError` naming
+        the parameter and its allowed range. Arrays are allowed (for batches); they are
+        checked element by element where they are concrete.
+        """
+        given = dict(overrides or {})
+        given.update(kw)
+        for k, v in given.items():
+            self.check_value(k, v)
+        out = {}
+        for k, spec in self.params.items():
+            v = given.get(k, spec.default)
+            out[k] = jnp.asarray(v, dtype=jnp.float64)
+        return out
+
+    def state_vector(self, x) -> jnp.ndarray:
+        """A state given as a sequence or a name -> value mapping, as a float64 vector."""
+        if isinstance(x, Mapping):
+            unknown = set(x) - set(self.states)
+            if unknown:
+                raise ModelError(
+                    f"unknown state(s) {sorted(unknown)} for model {self.name!r}; "
+                    f"its states are: {', '.join(self.states)}"
+                )
+            missing = [s for s in self.states if s not in x]
+            if missing:
+                raise ModelError(f"missing state value(s) {missing} for model {self.name!r}")
+            x = [x[s] for s in self.states]
+        arr = jnp.asarray(x, dtype=jnp.float64)
+        if arr.shape[-1:] != (self.n,):
+            raise ModelError(
+                f"model {self.name!r} has {self.n} states {self.states}, got shape {arr.shape}"
+            )
+        return arr
+
+    # -- evaluation ---------------------------------------------------------------------
+    def rhs(self, x, p) -> jnp.ndarray:
+        return jnp.asarray(self.f(x, p))
+
+    def jacobian(self, x, p) -> jnp.ndarray:
+        """The Jacobian ``df/dx`` by forward-mode autodiff."""
+        return jax.jacfwd(self.f)(x, p)
+
+    def derived_values(self, p) -> dict:
+        return dict(self.derived(p)) if self.derived is not None else {}
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}, states={self.states}, params={tuple(self.params)})"
+
+    def describe(self) -> str:
+        """A human-readable listing of states and parameters with defaults and units."""
+        lines = [f"{self.name}: {self.description}"]
+        lines.append(
+            "  states: "
+            + ", ".join(f"{s} [{u}]" for s, u in zip(self.states, self.state_units))
+            + f"   (time: {self.time})"
+        )
+        for k, spec in self.params.items():
+            lines.append(
+                f"  {k:>6} = {spec.default:<12g} [{spec.unit}]  {spec.description}"
+                f"  range {spec.range_text()}"
+            )
+        return "\n".join(lines)
