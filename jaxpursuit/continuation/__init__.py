@@ -98,11 +98,15 @@ def _stitch(bwd: Branch, fwd: Branch) -> Branch:
 
     ev_b, ev_f = bwd.events, fwd.events
     E = ev_f.kind.shape[0]
+    # backward events in along-branch order, step indices of the stitched branch
+    rb = jnp.where(jnp.arange(E) < ev_b.count, ev_b.count - 1 - jnp.arange(E), jnp.arange(E))
+    ev_b = jax.tree.map(lambda z: z[rb] if z.ndim else z, ev_b)
+    ev_b = eqx.tree_at(lambda e: e.step, ev_b, jnp.maximum(nb - 1 - ev_b.step, 0))
+    ev_f = eqx.tree_at(lambda e: e.step, ev_f, ev_f.step + nb)
     order = jnp.argsort(jnp.concatenate([jnp.arange(E) >= ev_b.count, jnp.arange(E) >= ev_f.count]),
                         stable=True)
-    events = jax.tree.map(lambda x, y: jnp.concatenate([x, y])[order], ev_b, ev_f)
-    events = eqx.tree_at(lambda e: (e.count, e.step), events,
-                         (ev_b.count + ev_f.count, events.step))
+    events = jax.tree.map(lambda x, y: jnp.concatenate([x, y])[order] if x.ndim else x + y,
+                          ev_b, ev_f)
     count = nb + fwd.count
     valid = j < count
     return Branch(

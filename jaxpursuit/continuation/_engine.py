@@ -178,7 +178,6 @@ def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=N
 
     Returns ``(u, t, converged, iterations, test value)``.
     """
-    n = ctx.n
     s1 = jnp.dot(t0, u1 - u0)
     s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
 

@@ -1,4 +1,4 @@
-"""The models of Shekhawat & Sinha's circular-pursuit paper (Eq. 3, 5, 13 and their real-time forms).
+"""The models of Shekhawat & Sinha's circular-pursuit paper (Eq. 3, 5, 13, real-time forms).
 
 Rotating, nondimensional frame: ``psi = omega t``, ``r = R/a``, ``k = V/(a omega)``,
 ``phi = angle OTP``. The real-time forms use ``R`` [m], ``phi`` [rad], ``V`` [m/s], time [s].

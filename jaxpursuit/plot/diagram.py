@@ -76,7 +76,7 @@ def bifurcation_diagram(branches, model=None, path=None, states=None, x_name=Non
         stab = np.where(defined, nu == 0, False)
         for ax, s in zip(axes, states):
             ys = cols[s]
-            for i0, i1, st, df in _segments(list(stab), list(np.ones_like(defined))):
+            for i0, i1, st, _df in _segments(list(stab), list(np.ones_like(defined))):
                 ax.plot(xs[i0:i1], ys[i0:i1], "-" if st else "--", color="k",
                         lw=1.6 if st else 1.2)
             if events:

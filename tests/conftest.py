@@ -1,0 +1,44 @@
+"""Shared fixtures: branches computed once per session (each distinct problem compiles once)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import jaxpursuit as jp
+
+SQ5 = math.sqrt(5.0)
+# ORACLES.md, 3-D model with Table 1
+C1 = 249088 / 7559175
+C2 = 64776383 / 3023670000
+ETA_E = 9253769 / 14233600
+
+
+def valid(b):
+    """Host copies of the valid part of a single branch."""
+    c = int(b.count)
+    return (np.asarray(b.param)[:c], np.asarray(b.x)[:c], np.asarray(b.eigvals)[:c],
+            np.asarray(b.n_unstable)[:c], np.asarray(b.type)[:c])
+
+
+@pytest.fixture(scope="session")
+def branch2d():
+    """The A branch of the 2-D model, k from 0.05 to 0.99 (no singular crossing)."""
+    return jp.continuation("paper2d", 0.05, 0.99, param="k")
+
+
+@pytest.fixture(scope="session")
+def circle2d():
+    """The whole equilibrium circle of the 2-D model through r = 0 (paper Fig. 6)."""
+    return jp.continuation("paper2d", -1.0, 1.0, param="k", through_singular=True)
+
+
+TABLE2_ETA = (0.487, 0.5, 0.518, 0.524, 0.554, 0.649)
+
+
+@pytest.fixture(scope="session")
+def branch3d():
+    """The paper's 3-D branch from eta = 0.3 to engagement, with the Table 2 throttles
+    as level events on the parameter."""
+    levels = ("k=1",) + tuple(f"eta={e}" for e in TABLE2_ETA)
+    return jp.continuation("paper3d", 0.3, 1.0, param="eta", levels=levels)

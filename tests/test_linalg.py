@@ -1,0 +1,58 @@
+"""The unrolled small solves and closed-form eigenvalues against LAPACK."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxpursuit import classify
+from jaxpursuit.linalg import discriminant, eigvals, hopf_test, solve_det
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_solve_det(n):
+    rng = np.random.default_rng(n)
+    A = rng.normal(size=(n, n))
+    A[0, 0] = 1e-14  # forces pivoting
+    b = rng.normal(size=n)
+    x, d = jax.jit(solve_det)(jnp.asarray(A), jnp.asarray(b))
+    assert np.allclose(np.asarray(x), np.linalg.solve(A, b), rtol=1e-12, atol=1e-12)
+    assert float(d) == pytest.approx(np.linalg.det(A), rel=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_eigvals_closed_form(n):
+    rng = np.random.default_rng(10 + n)
+    f = jax.jit(jax.vmap(eigvals))
+    A = rng.normal(size=(200, n, n))
+    got = np.asarray(f(jnp.asarray(A)))
+    for a, g in zip(A, got):
+        ref = np.linalg.eigvals(a)
+        ref = ref[np.lexsort((-ref.imag, -ref.real))]
+        assert np.max(np.abs(g - ref)) < 1e-10 * (1 + np.max(np.abs(ref)))
+    # symmetric (three real roots) and a triangular matrix with a repeated root
+    S = rng.normal(size=(3, 3))
+    S = S + S.T
+    g = np.sort(np.asarray(eigvals(jnp.asarray(S))).real)
+    assert np.allclose(g, np.sort(np.linalg.eigvalsh(S)), atol=1e-12)
+    T = np.array([[2.0, 1.0, 0.3], [0.0, -1.0, 0.5], [0.0, 0.0, -1.0]])
+    g = np.sort(np.asarray(eigvals(jnp.asarray(T))).real)
+    assert np.allclose(g, [-1, -1, 2], atol=1e-7)
+
+
+def test_test_functions_and_classifier():
+    J = jnp.array([[0.0, 1.0], [-1.0, -0.5]])  # stable focus
+    assert float(hopf_test(J)) == pytest.approx(-0.5)
+    assert float(discriminant(J)) == pytest.approx(0.25 - 4)
+    nu, ty = classify(eigvals(J))
+    assert int(nu) == 0 and int(ty) == 1
+    J3 = jnp.array([[1.0, 0, 0], [0, -2.0, 0], [0, 0, -3.0]])
+    nu, ty = classify(eigvals(J3))
+    assert int(nu) == 1 and int(ty) == 4  # saddle
+    lam = eigvals(J3)
+    # product of pairwise sums, (1-2)(1-3)(-2-3) = -10
+    assert float(hopf_test(J3)) == pytest.approx(-10.0)
+    assert float(discriminant(J3)) == pytest.approx((3 * 4 * 1) ** 2)
+    assert np.isclose(float(hopf_test(J3, lam)), -10.0)
+    nu, ty = classify(jnp.array([jnp.nan + 0j, 1.0 + 0j]))
+    assert int(nu) == -1 and int(ty) == 8
