@@ -13,7 +13,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from .continuation import (  # noqa: E402
+from .branch import (  # noqa: E402
     EVENT_KINDS,
     STATUS,
     Branch,

@@ -70,7 +70,7 @@ def cmd_models(args) -> int:
 
 
 def cmd_continue(args) -> int:
-    from .continuation import Settings, continuation, status_message
+    from .branch import Settings, continuation, status_message
     from .models import get_model
 
     model = get_model(args.model)

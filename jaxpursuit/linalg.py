@@ -164,9 +164,20 @@ def _cubic_real_root(c2, c1, c0):
 
 
 def _sort(lams):
-    lam = jnp.stack(lams)
-    order = jnp.lexsort((-lam.imag, -lam.real))
-    return lam[order]
+    """Sort a few complex scalars by decreasing (real, imag) with a compare-swap network
+    (cheaper under vmap than a general sort)."""
+    lams = list(lams)
+    m = len(lams)
+
+    def before(a, b):
+        return (a.real > b.real) | ((a.real == b.real) & (a.imag >= b.imag))
+
+    for i in range(m):
+        for j in range(m - 1 - i):
+            a, b = lams[j], lams[j + 1]
+            ok = before(a, b)
+            lams[j], lams[j + 1] = jnp.where(ok, a, b), jnp.where(ok, b, a)
+    return jnp.stack(lams)
 
 
 def eigvals(J):

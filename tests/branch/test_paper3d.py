@@ -92,9 +92,8 @@ def test_table2_exact(branch3d):
 
 def test_against_auto07p(branch3d):
     """AUTO-07p's branch (second method): states at AUTO's throttles, and its LP."""
-    path = pathlib.Path(__file__).resolve().parents[3] / "shared/reference/auto07p_paper3d_eta.csv"
-    if not path.exists():
-        pytest.skip("shared/reference not present")
+    # a copy of shared/reference/auto07p_paper3d_eta.csv (AUTO-07p, EPSL = EPSU = 1e-10)
+    path = pathlib.Path(__file__).resolve().parents[1] / "data/auto07p_paper3d_eta.csv"
     rows = list(csv.DictReader(open(path)))
     P, X, *_ = valid(branch3d)
     # the closed form is exact; compare AUTO with it at AUTO's own eta (11 digits printed)

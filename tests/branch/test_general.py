@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxpursuit as jp
-from jaxpursuit.continuation._engine import TRACE_COUNT
+from jaxpursuit.branch._engine import TRACE_COUNT
 from jaxpursuit.models import ModelError
 
 from ..conftest import valid

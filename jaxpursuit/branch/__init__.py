@@ -7,15 +7,17 @@ stability, event detection and refinement) is a single jitted JAX computation, s
 
 from __future__ import annotations
 
+import functools
 import math
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_batching import custom_vmap
 
 from ..models import Model, ModelError, get_model
-from ._engine import ContinuationProblem, run_branch
+from ._engine import ContinuationProblem, run_batch
 from ._levels import Level, parse_level
 from ._newton import newton
 from ._result import (
@@ -74,13 +76,46 @@ def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
     return x, conv
 
 
+@functools.lru_cache(maxsize=64)
+def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both: bool):
+    """The batched branch computation for one static configuration, with a vmap rule:
+    ``jax.vmap`` (nested or not) of a continuation flattens into one lock-step batch."""
+
+    @custom_vmap
+    def run(st, x0, p, start, stop, d):
+        if not both:
+            return run_batch(problem, st, x0, p, start, stop, d)
+        B = x0.shape[0]
+        cat = lambda z: jnp.concatenate([z, z])  # noqa: E731
+        out = run_batch(problem, jax.tree.map(cat, st), cat(x0), jax.tree.map(cat, p),
+                        cat(start), cat(stop), jnp.concatenate([d, -d]))
+        fwd = jax.tree.map(lambda z: z[:B], out)
+        bwd = jax.tree.map(lambda z: z[B:], out)
+        return jax.vmap(_stitch)(bwd, fwd)
+
+    @run.def_vmap
+    def _rule(axis_size, in_batched, st, x0, p, start, stop, d):
+        args = (st, x0, p, start, stop, d)
+        B = start.shape[-1]
+
+        def flat(a, batched):
+            a = a if batched else jnp.broadcast_to(a, (axis_size,) + a.shape)
+            return a.reshape((axis_size * B,) + a.shape[2:])
+
+        out = run(*jax.tree.map(flat, args, tuple(in_batched)))
+        out = jax.tree.map(lambda z: z.reshape((axis_size, B) + z.shape[1:]), out)
+        return out, jax.tree.map(lambda _: True, out)
+
+    return run
+
+
 @eqx.filter_jit
 def _run(problem, settings, x0, p, start, stop, dir_sign, both):
-    if not both:
-        return run_branch(problem, settings, x0, p, start, stop, dir_sign)
-    fwd = run_branch(problem, settings, x0, p, start, stop, dir_sign)
-    bwd = run_branch(problem, settings, x0, p, start, stop, -dir_sign)
-    return _stitch(bwd, fwd)
+    run = _runner(problem, settings.max_steps, settings.max_events, both)
+    one = lambda z: jnp.asarray(z)[None]  # noqa: E731
+    out = run(jax.tree.map(one, settings), one(x0), jax.tree.map(one, p), one(start),
+              one(stop), one(dir_sign))
+    return jax.tree.map(lambda z: z[0], out)
 
 
 def _stitch(bwd: Branch, fwd: Branch) -> Branch:

@@ -17,12 +17,14 @@ Layout of one branch computation (all inside one jitted function):
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jax import lax
 
-from ..linalg import det, discriminant, eigvals, hopf_test, solve_det
+from ..linalg import char_poly, det, discriminant, eigvals, hopf_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
 from ._levels import parse_level
@@ -41,7 +43,7 @@ from ._result import (
     Settings,
 )
 
-__all__ = ["ContinuationProblem", "run_branch"]
+__all__ = ["ContinuationProblem", "run_batch"]
 
 RUNNING = -1
 # columns of the per-point test vector
@@ -89,12 +91,18 @@ class ContinuationProblem(eqx.Module):
 class _Ctx:
     """The functions of one branch computation (closed over the parameters)."""
 
-    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, edge=0.0):
+    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, edge=0.0,
+                 pair_ref=None):
         self.prob, self.p, self.s = prob, p, settings
         m = prob.model
         self.n = m.n
         self.field = m.f_regular if prob.through_singular else m.f
         self.edge = edge
+        # n = 3: refine the focus/node change on the discriminant of the quadratic factor
+        # left after deflating the real eigenvalue nearest pair_ref (the full discriminant
+        # also touches zero where two real eigenvalues cross, which would attract the
+        # refinement)
+        self.pair_ref = pair_ref
 
     def q(self, lam):
         q = dict(self.p)
@@ -102,8 +110,15 @@ class _Ctx:
         return q
 
     def F(self, u, regular=False):
-        fld = self.prob.model.f_regular if regular else self.field
-        return jnp.asarray(fld(u[: self.n], self.q(u[self.n])), jnp.float64)
+        """The continued field (``regular``: the desingularized one; may be traced)."""
+        m = self.prob.model
+        x, q = u[: self.n], self.q(u[self.n])
+        if isinstance(regular, bool):
+            fld = m.f_regular if regular else self.field
+            return jnp.asarray(fld(x, q), jnp.float64)
+        a = jnp.asarray(m.f_regular(x, q), jnp.float64)
+        b = jnp.asarray(self.field(x, q), jnp.float64)
+        return jnp.where(regular, a, b)
 
     def domain(self, u):
         m = self.prob.model
@@ -146,8 +161,20 @@ class _Ctx:
             jax.jvp(lambda v, lev=lev: lev.fn(v[: self.n], self.q(v[self.n])), (u,), (t,))[1]
             for lev in self.prob.levels
         ]
+        disc = discriminant(J, lam)
+        if self.pair_ref is not None and self.n == 3:
+            # the real root next to pair_ref, by Newton on the characteristic polynomial
+            # (smooth in the point, unlike picking among computed eigenvalues)
+            c2, c1, c0 = char_poly(J)
+            lr = self.pair_ref
+            for _ in range(5):
+                pv = ((lr + c2) * lr + c1) * lr + c0
+                dp = (3.0 * lr + 2.0 * c2) * lr + c1
+                lr = lr - pv / jnp.where(dp == 0, 1.0, dp)
+            bq = c2 + lr
+            disc = bq * bq - 4.0 * (c1 + lr * bq)
         tests = jnp.stack(
-            [t[self.n], bp, hopf_test(J, lam), nu.astype(jnp.float64), discriminant(J, lam),
+            [t[self.n], bp, hopf_test(J, lam), nu.astype(jnp.float64), disc,
              dom, u[self.n] - self.edge, crit]
             + [jnp.asarray(g, jnp.float64) for g in levs]
             + [jnp.asarray(g, jnp.float64) for g in dlevs]
@@ -172,16 +199,19 @@ def _null_vector(A):
 
 
 def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=None,
-            f_lo=None):
+            f_lo=None, test_fn=None):
     """Illinois (secant/bisection) iteration on ``tests[col] - shift`` along the branch
     between ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected.
 
     Returns ``(u, t, converged, iterations, test value)``.
     """
+    bisect = jnp.asarray(bisect, bool)
     s1 = jnp.dot(t0, u1 - u0)
     s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
 
     def test_at(v):
+        if test_fn is not None:  # a test of the point alone: no tangent, no eigenvalues
+            return test_fn(v) - shift, None
         t, A, bp = ctx.tangent(v, t0, regular)
         _, _, _, tv = ctx.point(v, t, A, bp)
         return tv[col] - shift, t
@@ -191,11 +221,11 @@ def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=N
     tol = ctx.s.refine_tol * (1.0 + jnp.abs(s1))
 
     def cond(c):
-        s_lo, _, s_hi, _, _, _, _, _, it, done = c
+        it, done = c[8], c[9]
         return (it < max_iter) & ~done
 
     def body(c):
-        s_lo, f_lo, s_hi, f_hi, side, v_prev, _, _, it, _ = c
+        s_lo, f_lo, s_hi, f_hi, side, v_prev, _, _, it, _, s_last, _ = c
         denom = f_hi - f_lo
         s_sec = (s_lo * f_hi - s_hi * f_lo) / jnp.where(denom == 0, 1.0, denom)
         mid = 0.5 * (s_lo + s_hi)
@@ -211,35 +241,42 @@ def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=N
         s_lo_new = jnp.where(lo_side, s, s_lo)
         s_hi_new = jnp.where(lo_side, s_hi, s)
         side_new = jnp.where(lo_side, -1, 1).astype(jnp.int32)
-        done = (s_hi_new - s_lo_new <= tol) | (fv == 0) | ~conv | ~jnp.isfinite(fv)
-        return (s_lo_new, f_lo_new, s_hi_new, f_hi_new, side_new, v, conv, fv, it + 1, done)
+        # converged: the bracket is closed, or a secant step (superlinear) moved less than
+        # the tolerance; bisection steps only close the bracket
+        small_step = ~bisect & ok & (jnp.abs(s - s_last) <= tol)
+        done = ((s_hi_new - s_lo_new <= tol) | (fv == 0) | small_step | ~conv
+                | ~jnp.isfinite(fv))
+        return (s_lo_new, f_lo_new, s_hi_new, f_hi_new, side_new, v, conv, fv, it + 1,
+                done, s, small_step)
 
     init = (jnp.zeros(()), f_lo0, s1, f_hi0, jnp.zeros((), jnp.int32), u1, jnp.ones((), bool),
-            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool))
-    s_lo, _, s_hi, _, _, v, conv, fv, it, _ = lax.while_loop(cond, body, init)
+            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), s1, jnp.zeros((), bool))
+    s_lo, _, s_hi, _, _, v, conv, fv, it, _, _, small = lax.while_loop(cond, body, init)
     not_pole = jnp.abs(fv) <= jnp.maximum(jnp.abs(f_lo0), jnp.abs(f_hi0))
-    converged = conv & ((s_hi - s_lo <= tol) | (fv == 0)) & not_pole & jnp.isfinite(fv)
+    converged = (conv & ((s_hi - s_lo <= tol) | (fv == 0) | small) & not_pole
+                 & jnp.isfinite(fv))
     t, _, _ = ctx.tangent(v, t0, regular)
     return v, t, converged, it, fv
 
 
-TRACE_COUNT = [0]  # incremented each time a branch is traced (tests check no recompiles)
+TRACE_COUNT = [0]  # incremented each time a batch of branches is traced (tests: no recompiles)
 
 
-def run_branch(prob: ContinuationProblem, settings: Settings, x0, p, start, stop, dir_sign):
-    """One branch (traceable; vmappable over every array argument)."""
-    TRACE_COUNT[0] += 1
-    model = prob.model
-    n, S, E, L = model.n, settings.max_steps, settings.max_events, len(prob.levels)
-    m_cols = C_LEV + 2 * L
-    start = jnp.asarray(start, jnp.float64)
-    stop = jnp.asarray(stop, jnp.float64)
+def _wrap_fn(model):
+    period = jnp.array([model.periodic.get(sn, 0.0) for sn in model.states] + [0.0])
+
+    def wrap(d):  # differences modulo the periods of angle-like states
+        safe = jnp.where(period > 0, period, 1.0)
+        return jnp.where(period > 0, d - safe * jnp.round(d / safe), d)
+
+    return wrap
+
+
+def _start(prob, st, x0, p, start, stop, dir_sign):
+    """One lane's start point: the state of the main loop and the first buffer row."""
+    n = prob.model.n
+    ctx = _Ctx(prob, p, st)
     lo, hi = jnp.minimum(start, stop), jnp.maximum(start, stop)
-    wtol = 1e-9 * (1.0 + (hi - lo))
-    ctx = _Ctx(prob, p, settings)
-    st = settings
-
-    # ---- start point ----------------------------------------------------------------
     u_init = jnp.concatenate([jnp.asarray(x0, jnp.float64), start[None]])
 
     def G0(v):
@@ -257,92 +294,84 @@ def run_branch(prob: ContinuationProblem, settings: Settings, x0, p, start, stop
     if not prob.through_singular:
         start_ok = start_ok & (ctx.domain(u_s) >= st.boundary)
     lam_s, nu_s, ty_s, tv_s = ctx.point(u_s, t_s, A0, bp_s)
-
-    buf = {
-        "U": jnp.full((S, n + 1), jnp.nan).at[0].set(u_s),
-        "T": jnp.zeros((S, n + 1)).at[0].set(t_s),
-        "TV": jnp.full((S, m_cols), jnp.nan).at[0].set(tv_s),
-        "LAM": jnp.full((S, n), jnp.nan + 0j).at[0].set(lam_s),
-        "NU": jnp.full((S,), -1, jnp.int32).at[0].set(nu_s),
-        "TY": jnp.full((S,), 8, jnp.int32).at[0].set(ty_s),
-    }
-    carry = dict(
-        buf=buf, i=jnp.zeros((), jnp.int32), u=u_s, t=t_s, ds=st.ds + 0.0,
+    state = dict(
+        i=jnp.zeros((), jnp.int32), u=u_s, t=t_s, ds=st.ds + 0.0,
         status=jnp.where(start_ok, RUNNING, START_FAILED).astype(jnp.int32),
         newton=it0, rejected=jnp.zeros((), jnp.int32), iters=jnp.zeros((), jnp.int32),
-        u_exit=u_s,
+        u_exit=u_s, u_s=u_s, t_s=t_s, lo=lo, hi=hi, wtol=1e-9 * (1.0 + (hi - lo)),
     )
-    cos_max = jnp.cos(st.max_angle)
-    period = jnp.array([model.periodic.get(sn, 0.0) for sn in model.states] + [0.0])
+    row = dict(U=u_s, T=t_s, TV=tv_s, LAM=lam_s, NU=nu_s, TY=ty_s)
+    return state, row
 
-    def wrap(d):  # differences modulo the periods of angle-like states
-        safe = jnp.where(period > 0, period, 1.0)
-        return jnp.where(period > 0, d - safe * jnp.round(d / safe), d)
 
-    # ---- main loop ------------------------------------------------------------------
-    def cond(c):
-        return c["status"] == RUNNING
+def _step(prob, st, c, p):
+    """One predictor-corrector step of one lane; a no-op for a lane that has stopped.
 
-    def body(c):
-        u, t, ds, i = c["u"], c["t"], c["ds"], c["i"]
-        u_pred = u + ds * t
-        v, conv, it = ctx.correct(u, t, ds, u_pred)
-        t_new, A, bp = ctx.tangent(v, t)
-        finite = jnp.all(jnp.isfinite(v)) & jnp.all(jnp.isfinite(t_new))
-        if prob.through_singular:
-            pred_out = jnp.zeros((), bool)
-            v_out = jnp.zeros((), bool)
-        else:
-            pred_out = ctx.domain(u_pred) < st.boundary
-            v_out = ctx.domain(v) < st.boundary
-        conv_f = conv & finite
-        good = conv_f & (jnp.dot(t_new, t) >= cos_max) & ~pred_out & ~v_out
-        hit_boundary = ~good & (pred_out | (conv_f & v_out))
-        lam_v = v[n]
-        outside = (lam_v > hi + wtol) | (lam_v < lo - wtol)
-        hit_end = good & outside
-        keep = good & ~outside
-        d0 = jnp.dot(t_s, wrap(u - u_s))
-        d1 = jnp.dot(t_s, wrap(v - u_s))
-        near = jnp.sqrt(jnp.sum(wrap(v - u_s) ** 2)) <= 2.0 * jnp.sqrt(jnp.sum((v - u) ** 2))
-        closed = keep & (i >= 3) & (d0 < 0) & (d1 >= 0) & near
+    Returns the new state, the row to store and its buffer index (``max_steps``, a scratch
+    row, when nothing is stored)."""
+    n, S = prob.model.n, st.max_steps
+    ctx = _Ctx(prob, p, st)
+    wrap = _wrap_fn(prob.model)
+    running = c["status"] == RUNNING
+    u, t, ds, i, u_s, t_s = c["u"], c["t"], c["ds"], c["i"], c["u_s"], c["t_s"]
+    u_pred = u + ds * t
+    v, conv, it = ctx.correct(u, t, ds, u_pred)
+    t_new, A, bp = ctx.tangent(v, t)
+    finite = jnp.all(jnp.isfinite(v)) & jnp.all(jnp.isfinite(t_new))
+    if prob.through_singular:
+        pred_out = jnp.zeros((), bool)
+        v_out = jnp.zeros((), bool)
+    else:
+        pred_out = ctx.domain(u_pred) < st.boundary
+        v_out = ctx.domain(v) < st.boundary
+    conv_f = conv & finite
+    good = conv_f & (jnp.dot(t_new, t) >= jnp.cos(st.max_angle)) & ~pred_out & ~v_out
+    hit_boundary = ~good & (pred_out | (conv_f & v_out))
+    lam_v = v[n]
+    outside = (lam_v > c["hi"] + c["wtol"]) | (lam_v < c["lo"] - c["wtol"])
+    hit_end = good & outside
+    keep = good & ~outside
+    d0 = jnp.dot(t_s, wrap(u - u_s))
+    d1 = jnp.dot(t_s, wrap(v - u_s))
+    near = jnp.sqrt(jnp.sum(wrap(v - u_s) ** 2)) <= 2.0 * jnp.sqrt(jnp.sum((v - u) ** 2))
+    closed = keep & (i >= 3) & (d0 < 0) & (d1 >= 0) & near
+    lam, nu, ty, tv = ctx.point(v, t_new, A, bp)
+    j = jnp.where(keep, i + 1, i)
+    ds_new = jnp.where(
+        keep,
+        jnp.where(it <= st.easy_newton, jnp.minimum(ds * st.grow, st.ds_max), ds),
+        jnp.where(good | hit_boundary, ds, ds * st.shrink),
+    )
+    failed = ~good & ~hit_boundary
+    iters = c["iters"] + 1
+    status = jnp.where(
+        hit_boundary, BOUNDARY,
+        jnp.where(hit_end, REACHED_END,
+        jnp.where(closed, CLOSED_LOOP,
+        jnp.where(failed & (ds_new < st.ds_min), jnp.where(finite, STEP_COLLAPSE, NONFINITE),
+        jnp.where((j >= S - 2) | (iters >= 4 * S), MAX_STEPS, RUNNING)))))
+    u_exit = jnp.where(hit_boundary, jnp.where(conv_f & v_out, v, u_pred),
+                       jnp.where(hit_end, v, c["u_exit"]))
+    new = dict(c)
+    new.update(
+        i=j, u=jnp.where(keep, v, u), t=jnp.where(keep, t_new, t), ds=ds_new,
+        status=status.astype(jnp.int32), newton=c["newton"] + it,
+        rejected=c["rejected"] + failed.astype(jnp.int32), iters=iters, u_exit=u_exit,
+    )
+    new = jax.tree.map(lambda a, b: jnp.where(running, a, b), new, c)
+    row = dict(U=v, T=t_new, TV=tv, LAM=lam, NU=nu, TY=ty)
+    idx = jnp.where(running & keep, j, S).astype(jnp.int32)
+    return new, row, idx
 
-        lam, nu, ty, tv = ctx.point(v, t_new, A, bp)
-        j = jnp.where(keep, i + 1, i)
-        b = c["buf"]
-        nb = {
-            "U": b["U"].at[j].set(jnp.where(keep, v, b["U"][j])),
-            "T": b["T"].at[j].set(jnp.where(keep, t_new, b["T"][j])),
-            "TV": b["TV"].at[j].set(jnp.where(keep, tv, b["TV"][j])),
-            "LAM": b["LAM"].at[j].set(jnp.where(keep, lam, b["LAM"][j])),
-            "NU": b["NU"].at[j].set(jnp.where(keep, nu, b["NU"][j])),
-            "TY": b["TY"].at[j].set(jnp.where(keep, ty, b["TY"][j])),
-        }
-        ds_new = jnp.where(
-            keep,
-            jnp.where(it <= st.easy_newton, jnp.minimum(ds * st.grow, st.ds_max), ds),
-            jnp.where(good | hit_boundary, ds, ds * st.shrink),
-        )
-        failed = ~good & ~hit_boundary
-        iters = c["iters"] + 1
-        status = jnp.where(
-            hit_boundary, BOUNDARY,
-            jnp.where(hit_end, REACHED_END,
-            jnp.where(closed, CLOSED_LOOP,
-            jnp.where(failed & (ds_new < st.ds_min), jnp.where(finite, STEP_COLLAPSE, NONFINITE),
-            jnp.where((j >= S - 2) | (iters >= 4 * S), MAX_STEPS, RUNNING)))))
-        u_exit = jnp.where(hit_boundary, jnp.where(conv_f & v_out, v, u_pred),
-                           jnp.where(hit_end, v, c["u_exit"]))
-        return dict(
-            buf=nb, i=j, u=jnp.where(keep, v, u), t=jnp.where(keep, t_new, t), ds=ds_new,
-            status=status.astype(jnp.int32), newton=c["newton"] + it,
-            rejected=c["rejected"] + failed.astype(jnp.int32), iters=iters, u_exit=u_exit,
-        )
 
-    c = lax.while_loop(cond, body, carry)
-    buf, i, status = c["buf"], c["i"], c["status"]
-
-    # ---- end point: refined onto the parameter end / the singular boundary -----------
+def _finish(prob, st, c, buf, p):
+    """One lane after its main loop: refined end point, events, the Branch."""
+    model = prob.model
+    n, E, L = model.n, st.max_events, len(prob.levels)
+    ctx = _Ctx(prob, p, st)
+    wrap = _wrap_fn(model)
+    i, status = c["i"], c["status"]
+    lo, hi = c["lo"], c["hi"]
     u_last, t_last = buf["U"][i], buf["T"][i]
     is_end = status == REACHED_END
     is_bnd = status == BOUNDARY
@@ -354,11 +383,16 @@ def run_branch(prob: ContinuationProblem, settings: Settings, x0, p, start, stop
     shift_e = jnp.where(is_end, 0.0, target)
     f_exit = jnp.where(is_end, c["u_exit"][n] - edge, ctx.domain(c["u_exit"]) - target)
     need = is_end | is_bnd
+    # the boundary point is found on f_regular where the model has one (domain = 0 is a
+    # regular point there), the parameter end on the field itself
+    use_reg = is_bnd if regular else False
+
+    def end_test(v):
+        return jnp.where(is_end, v[n] - edge, ctx.domain(v))
+
     u_f, t_f, conv_f, it_f, _ = _refine(
         ctx_e, u_last, t_last, c["u_exit"], col_e, shift_e, False,
-        jnp.where(need, st.refine_iters, 0), regular=False, f_hi=f_exit,
-    ) if not regular else _refine_end_regular(
-        ctx_e, u_last, t_last, c["u_exit"], is_end, col_e, shift_e, f_exit, need, target
+        jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit, test_fn=end_test,
     )
     _, A_f, bp_f = ctx.tangent(u_f, t_f)  # the original field: undefined on r = 0
     lam_f, nu_f, ty_f, tv_f = ctx_e.point(u_f, t_f, A_f, bp_f)
@@ -370,42 +404,59 @@ def run_branch(prob: ContinuationProblem, settings: Settings, x0, p, start, stop
     append = need & conv_f
     closed = status == CLOSED_LOOP
     j = i + 1
-    row_u = jnp.where(closed, u_last + wrap(buf["U"][0] - u_last), u_f)
-    row_t = jnp.where(closed, buf["T"][0], t_f)
-    row_tv = jnp.where(closed, buf["TV"][0], tv_f)
-    row_lam = jnp.where(closed, buf["LAM"][0], lam_f)
-    row_nu = jnp.where(closed, buf["NU"][0], nu_f)
-    row_ty = jnp.where(closed, buf["TY"][0], ty_f)
+    row = dict(U=jnp.where(closed, u_last + wrap(buf["U"][0] - u_last), u_f),
+               T=jnp.where(closed, buf["T"][0], t_f), TV=jnp.where(closed, buf["TV"][0], tv_f),
+               LAM=jnp.where(closed, buf["LAM"][0], lam_f),
+               NU=jnp.where(closed, buf["NU"][0], nu_f), TY=jnp.where(closed, buf["TY"][0], ty_f))
     add = append | closed
-    for key, val in (("U", row_u), ("T", row_t), ("TV", row_tv), ("LAM", row_lam),
-                     ("NU", row_nu), ("TY", row_ty)):
-        buf[key] = buf[key].at[j].set(jnp.where(add, val, buf[key][j]))
+    buf = {k: buf[k].at[j].set(jnp.where(add, row[k], buf[k][j])) for k in buf}
     count = jnp.where(status == START_FAILED, 0, jnp.where(add, i + 2, i + 1)).astype(jnp.int32)
-
-    # ---- events ---------------------------------------------------------------------
     ev, n_ref = _events(prob, ctx, st, buf, count, E, L, status, is_bnd & append, u_f, lam_f)
-
     return Branch(
         param=buf["U"][:, n], x=buf["U"][:, :n], eigvals=buf["LAM"], n_unstable=buf["NU"],
         type=buf["TY"], count=count, status=status, status_backward=jnp.int32(NOT_RUN),
         events=ev,
         stats={"steps": i, "rejected": c["rejected"], "newton_iterations": c["newton"],
-               "refine_iterations": n_ref + it_f, "loop_iterations": c["iters"]},
+               "refine_iterations": n_ref + it_f, "end_refine_iterations": it_f,
+               "loop_iterations": c["iters"]},
         states=model.states, param_name=prob.param,
         level_exprs=tuple(lev.expr for lev in prob.levels),
     )
 
 
-def _refine_end_regular(ctx_e, u_last, t_last, u_exit, is_end, col_e, shift_e, f_exit, need,
-                        target):
-    """End-point refinement for a model with a desingularized field: the boundary point
-    is found on ``f_regular`` (where ``domain = 0`` is a regular point), the parameter end
-    on the field itself."""
-    iters = jnp.where(need, ctx_e.s.refine_iters, 0)
-    a = _refine(ctx_e, u_last, t_last, u_exit, col_e, shift_e, False, iters, regular=False,
-                f_hi=f_exit)
-    b = _refine(ctx_e, u_last, t_last, u_exit, C_DOM, target, False, iters, regular=True)
-    return tuple(jnp.where(is_end, x, y) for x, y in zip(a, b))
+def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_sign):
+    """A batch of branches in lock-step: every argument has a leading batch axis ``B``
+    (``st``'s array fields too). The main loop runs while any lane runs; lanes that have
+    stopped are no-ops, and each step writes one row per lane into the point buffers
+    (no per-iteration copy of the buffers, which a ``vmap`` of a per-lane while loop
+    would make)."""
+    TRACE_COUNT[0] += 1
+    model = prob.model
+    n, S, L = model.n, st.max_steps, len(prob.levels)
+    B = x0.shape[0]
+    m_cols = C_LEV + 2 * L
+    state, row = jax.vmap(functools.partial(_start, prob))(st, x0, p, start, stop, dir_sign)
+    empty = {
+        "U": jnp.full((B, S + 1, n + 1), jnp.nan), "T": jnp.zeros((B, S + 1, n + 1)),
+        "TV": jnp.full((B, S + 1, m_cols), jnp.nan),
+        "LAM": jnp.full((B, S + 1, n), jnp.nan * (1 + 1j)),
+        "NU": jnp.full((B, S + 1), -1, jnp.int32), "TY": jnp.full((B, S + 1), 8, jnp.int32),
+    }
+    buf = {k: v.at[:, 0].set(row[k]) for k, v in empty.items()}
+    lanes = jnp.arange(B)
+
+    def cond(carry):
+        return jnp.any(carry[0]["status"] == RUNNING)
+
+    def body(carry):
+        state, buf = carry
+        state, row, idx = jax.vmap(functools.partial(_step, prob))(st, state, p)
+        buf = {k: buf[k].at[lanes, idx].set(row[k]) for k in buf}
+        return state, buf
+
+    state, buf = lax.while_loop(cond, body, (state, buf))
+    buf = {k: v[:, :S] for k, v in buf.items()}
+    return jax.vmap(functools.partial(_finish, prob))(st, state, buf, p)
 
 
 def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
@@ -422,9 +473,11 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     nu_a, nu_b = NU[:-1], NU[1:]
     eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
     dstab = nu_a != nu_b
-    # detectors: (kind, column, bisect, level index)
-    dets = [(K_FOLD, C_FOLD, False, -1), (K_HOPF, C_HOPF, False, -1), (K_BP, C_BP, False, -1),
-            (K_STAB, C_CRIT, False, -1), (K_TYPE, C_TYPE, False, -1)]
+    # detectors: (kind, refined column, bisect, level index); the Hopf point is detected by
+    # its test function and a change of the unstable count, and refined on the real part
+    # closest to zero (the Hopf test also vanishes at neutral saddles)
+    dets = [(K_FOLD, C_FOLD, False, -1), (K_HOPF, C_CRIT, False, -1), (K_BP, C_BP, False, -1),
+            (K_STAB, C_CRIT, False, -1), (K_TYPE, C_TYPE, prob.model.n > 3, -1)]
     masks = [sc[:, C_FOLD], sc[:, C_HOPF] & eig_ok & dstab, sc[:, C_BP],
              eig_ok & dstab, sc[:, C_TYPE] & eig_ok]
     if prob.through_singular:
@@ -433,10 +486,15 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     for jl in range(L):
         cg, cd = C_LEV + jl, C_LEV + L + jl
         dets.append((K_LEVEL, cg, False, jl))
-        masks.append(sc[:, cg])
+        # at a singular end point the end-of-branch check below reports the levels reached
+        # there (refining onto r = 0 on the original field would be ill-conditioned)
+        at_end = (bnd_end & (idx + 2 == count)
+                  & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol))
+        masks.append(sc[:, cg] & ~at_end)
         dets.append((-K_LEVEL, cd, False, jl))  # touch: extremum of g along the branch
         small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
-        masks.append(sc[:, cd] & ~sc[:, cg] & small)
+        # at a singular end point the end-of-branch check below reports levels reached
+        masks.append(sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & (idx + 2 == count)))
     D = len(dets)
     M = jnp.stack(masks, axis=1).reshape(-1)
     found = jnp.nonzero(M, size=E, fill_value=0)[0]
@@ -460,9 +518,13 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         step, d = (flat // D).astype(jnp.int32), (flat % D).astype(jnp.int32)
         u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
         col = cols[d]
-        shift = 0.0
-        v, t, conv, it, _ = _refine(ctx, u0, t0, u1, col, shift, bis[d], st.refine_iters,
-                                    f_lo=TV[step, col] - shift, f_hi=TV[step + 1, col] - shift)
+        # the real eigenvalue at the bracket end that has a complex pair (focus/node change)
+        l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
+        cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
+        lc = jnp.where(cplx0, l0, l1)
+        ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
+        ctx_k = _Ctx(prob, ctx.p, st, pair_ref=ref)
+        v, t, conv, it, _ = _refine(ctx_k, u0, t0, u1, col, 0.0, bis[d], st.refine_iters)
         _, A, bp = ctx.tangent(v, t0)
         lam, _, _, tv = ctx.point(v, t, A, bp)
         kind = kinds[d]
