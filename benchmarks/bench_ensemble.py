@@ -1,0 +1,216 @@
+"""Ensemble throughput: trajectories per second of ``jaxpursuit.simulate.ensemble`` (one
+compiled ``jax.vmap`` over ``diffrax.diffeqsolve``) against a ``scipy.integrate.solve_ivp``
+loop (on a subset, extrapolated) and, when installed, a compiled per-trajectory baseline
+(``numbalsoda`` DOP853 in a numba ``prange`` loop).
+
+Cases (as in issue 4): the 2-D model at k = 0.5 / 0.95 to psi = 50, the 3-D model at
+eta = 0.6 / 0.7 to psi = 300, all with the capture event, rtol 1e-8, 200 save points.
+Before any ratio is printed, final states of a subset are checked against solve_ivp; a
+disagreement prints FAIL and the script exits with status 1.
+
+    python benchmarks/bench_ensemble.py --quick          # small, about a minute
+    python benchmarks/bench_ensemble.py                  # N = 1e3, 1e4 (minutes)
+    python benchmarks/bench_ensemble.py --sizes 1000 10000 100000 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+import jaxpursuit  # noqa: F401  (float64)
+from jaxpursuit import simulate as sim
+from jaxpursuit.models import constants, get_model
+
+CASES = {
+    "2d-k0.5": dict(model="paper2d", params={"k": 0.5}, t1=50.0,
+                    ranges={"r": (0.2, 2.0), "phi": (-math.pi, math.pi)}, r_capture=1e-6),
+    "2d-k0.95": dict(model="paper2d", params={"k": 0.95}, t1=50.0,
+                     ranges={"r": (0.2, 2.0), "phi": (-math.pi, math.pi)}, r_capture=1e-6),
+    "3d-eta0.7": dict(model="paper3d", params={"eta": 0.7}, t1=300.0,
+                      ranges={"r": (0.2, 2.0), "phi": (-math.pi, math.pi), "k": (0.0, 0.8)},
+                      r_capture=1e-3),
+    "3d-eta0.6": dict(model="paper3d", params={"eta": 0.6}, t1=300.0,
+                      ranges={"r": (0.2, 2.0), "phi": (-math.pi, math.pi), "k": (0.0, 0.8)},
+                      r_capture=1e-3),
+}
+
+
+def scipy_rhs(case):
+    """The field written out in NumPy (independent of the package's JAX code)."""
+    if case["model"] == "paper2d":
+        k = case["params"]["k"]
+
+        def f(t, x):
+            return [math.sin(x[1]) - k, math.cos(x[1]) / x[0] - 1.0]
+    else:
+        c = {k: float(v) for k, v in constants(get_model("paper3d").parameters()).items()}
+        eta = case["params"]["eta"]
+
+        def f(t, x):
+            return [math.sin(x[1]) - x[2], math.cos(x[1]) / x[0] - 1.0,
+                    eta * c["C1"] - c["C2"] * x[2] ** 2]
+    return f
+
+
+def run_scipy(case, x0, ts, rtol, atol):
+    from scipy.integrate import solve_ivp
+
+    f = scipy_rhs(case)
+    rc = case["r_capture"]
+
+    def capture(t, x):
+        return x[0] - rc
+
+    capture.terminal = True
+    capture.direction = -1
+    finals, captured = [], []
+    t = time.perf_counter()
+    for x in x0:
+        sol = solve_ivp(f, (0.0, case["t1"]), x, method="DOP853", rtol=rtol, atol=atol,
+                        t_eval=ts, events=[capture])
+        finals.append(sol.y[:, -1] if sol.status != 1 else sol.y_events[0][0])
+        captured.append(sol.status == 1)
+    return (time.perf_counter() - t) / len(x0), np.array(finals), np.array(captured)
+
+
+def run_numbalsoda(case, x0, ts, rtol, atol):
+    """numbalsoda DOP853 in a numba prange loop (no events: the capture lanes are compared
+    only where they did not capture). Returns None when numbalsoda is not installed."""
+    try:
+        import numba as nb
+        from numbalsoda import dop853, lsoda_sig
+    except ImportError:
+        return None
+    if case["model"] == "paper2d":
+        k = case["params"]["k"]
+
+        @nb.cfunc(lsoda_sig)
+        def rhs(t, u, du, p):
+            du[0] = math.sin(u[1]) - k
+            du[1] = math.cos(u[1]) / u[0] - 1.0
+    else:
+        c = {kk: float(v) for kk, v in constants(get_model("paper3d").parameters()).items()}
+        a1, c2 = case["params"]["eta"] * c["C1"], c["C2"]
+
+        @nb.cfunc(lsoda_sig)
+        def rhs(t, u, du, p):
+            du[0] = math.sin(u[1]) - u[2]
+            du[1] = math.cos(u[1]) / u[0] - 1.0
+            du[2] = a1 - c2 * u[2] ** 2
+
+    ptr = rhs.address
+
+    @nb.njit(parallel=True)
+    def loop(x0, ts, out):
+        for i in nb.prange(x0.shape[0]):
+            usol, _ = dop853(ptr, x0[i], ts, rtol=rtol, atol=atol)
+            out[i] = usol[-1]
+
+    out = np.empty_like(x0)
+    loop(x0[:2], ts, out[:2])  # compile
+    t = time.perf_counter()
+    loop(x0, ts, out)
+    return (time.perf_counter() - t) / len(x0), out
+
+
+def wrap_angles(d, model):
+    m = get_model(model)
+    i = m.states.index("phi")
+    d = d.copy()
+    d[..., i] = np.remainder(d[..., i] + math.pi, 2 * math.pi) - math.pi
+    return d
+
+
+def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, agree_tol):
+    import jax
+
+    ts = np.linspace(0.0, case["t1"], n_save)
+    print(f"\n== {name}: {case['model']} {case['params']}, to {case['t1']:g}, rtol {rtol:g}, "
+          f"{n_save} save points, capture at r = {case['r_capture']:g}, solver {solver}, "
+          f"workers {workers}")
+    ok = True
+    for N in sizes:
+        x0 = sim.random_states(case["model"], case["ranges"], N, seed=0)
+        kw = dict(params=case["params"], t1=case["t1"], save_ts=ts, r_capture=case["r_capture"],
+                  rtol=rtol, atol=atol, solver=solver, workers=workers)
+        t = time.perf_counter()
+        e = sim.ensemble(case["model"], x0, **kw)
+        jax.block_until_ready(e.x_final)
+        first = time.perf_counter() - t
+        t = time.perf_counter()
+        e = sim.ensemble(case["model"], x0, **kw)
+        jax.block_until_ready(e.x_final)
+        run = time.perf_counter() - t
+        per = run / N
+        steps = np.asarray(e.num_steps)
+        print(f"N = {N:>7}: jax {per * 1e6:8.1f} us/traj ({N / run:9.0f} traj/s), compile "
+              f"{first - run:5.1f} s, steps mean {steps.mean():.0f} max {steps.max()}, lane "
+              f"efficiency {e.lane_efficiency():.2f}, {e.counts()}")
+        # agreement on a subset, then the baselines
+        idx = np.linspace(0, N - 1, min(subset, N)).astype(int)
+        t_sp, fin_sp, cap_sp = run_scipy(case, x0[idx], ts, rtol, atol)
+        cap_jx = np.asarray(e.status)[idx] == sim.STATUS.index("captured")
+        xf = np.asarray(e.x_final)[idx]
+        diff = np.abs(wrap_angles(xf - fin_sp, case["model"]))
+        err = float(np.max(diff)) if len(diff) else 0.0
+        same = bool(np.all(cap_sp == cap_jx))
+        if not same or not err < agree_tol:
+            print(f"  FAIL: final states disagree with solve_ivp on {len(idx)} lanes: max "
+                  f"|diff| {err:.2e} (tolerance {agree_tol:g}), same capture status {same}")
+            ok = False
+            continue
+        print(f"  agrees with solve_ivp DOP853 on {len(idx)} lanes (max |diff| {err:.1e}); "
+              f"solve_ivp {t_sp * 1e6:9.0f} us/traj -> jax is {t_sp / per:7.1f}x faster")
+        nb_res = run_numbalsoda(case, x0, ts, rtol, atol)
+        if nb_res is None:
+            if N == sizes[0]:
+                print("  numbalsoda not installed: compiled baseline skipped")
+            continue
+        t_nb, fin_nb = nb_res
+        free = np.asarray(e.status) == sim.STATUS.index("finished")
+        d_nb = np.abs(wrap_angles(np.asarray(e.x_final)[free] - fin_nb[free], case["model"]))
+        err_nb = float(np.max(d_nb)) if d_nb.size else 0.0
+        if not err_nb < agree_tol:
+            print(f"  FAIL: numbalsoda disagrees (max |diff| {err_nb:.2e}); ratio not shown")
+            ok = False
+            continue
+        print(f"  numbalsoda {t_nb * 1e6:8.1f} us/traj (agrees, {free.sum()} uncaptured lanes) "
+              f"-> jax / numbalsoda time ratio {per / t_nb:5.2f}")
+    return ok
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="small sizes and two cases")
+    ap.add_argument("--sizes", type=int, nargs="+", help="ensemble sizes (default 1000 10000)")
+    ap.add_argument("--cases", nargs="+", choices=list(CASES), help="default: all")
+    ap.add_argument("--subset", type=int, help="lanes for solve_ivp (default 50; quick 8)")
+    ap.add_argument("--rtol", type=float, default=1e-8)
+    ap.add_argument("--atol", type=float, default=1e-10)
+    ap.add_argument("--n-save", type=int, default=200)
+    ap.add_argument("--solver", default="tsit5")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="threads, one chunk of the ensemble each (default 1)")
+    ap.add_argument("--agree", type=float, default=1e-5,
+                    help="largest allowed |final state difference| vs solve_ivp (1e-5)")
+    args = ap.parse_args(argv)
+    sizes = args.sizes or ([256] if args.quick else [1000, 10000])
+    cases = args.cases or (["2d-k0.5", "3d-eta0.7"] if args.quick else list(CASES))
+    subset = args.subset or (8 if args.quick else 50)
+    print(f"jaxpursuit ensemble benchmark; cpu count {os.cpu_count()}")
+    ok = True
+    for name in cases:
+        ok &= bench_case(name, CASES[name], sizes, subset, args.rtol, args.atol, args.n_save,
+                         args.solver, args.workers, args.agree)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
