@@ -204,7 +204,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ModelError, ParseError, ValueError) as e:
+    except (ModelError, ParseError, ValueError, FileExistsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,226 @@
+"""Batched continuation sweeps over parameter grids and the reachable engagement set.
+
+For every point of a grid over model parameters (``a``, ``omega``, aircraft values, ...)
+the equilibrium branch is continued in ``param`` (the throttle ``eta``) from ``start``
+towards ``stop``; the compiled engine runs a whole chunk of grid points as one lock-step
+batch. Per point: the minimal engaging throttle (the refined engagement event), whether
+it is within the available thrust, the focus/node throttle, step counts and the status,
+and optionally the equilibrium, eigenvalues and type at recorded throttles.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..batch import ChunkStore, Grid, GridError, run_chunked
+from ..branch import STATUS, ContinuationProblem, Settings, continuation
+from ..branch._engine import K_BOUNDARY, K_LEVEL, K_TYPE
+from ..models import ModelError, get_model
+from ..stability import TYPES, classify
+
+__all__ = ["sweep", "engagement_condition"]
+
+
+def engagement_condition(model, engage: str | None):
+    """``(kind, level expression)`` of the event that means engagement.
+
+    ``None`` takes the model's first level (``k=1`` for the paper's models), else the
+    singular boundary; ``"boundary"`` or ``"level:EXPR=VALUE"`` choose explicitly.
+    """
+    if engage is None:
+        return ("level", model.levels[0]) if model.levels else ("boundary", None)
+    if engage == "boundary":
+        return ("boundary", None)
+    if engage.startswith("level:"):
+        return ("level", engage[len("level:"):])
+    raise GridError(f"engage must be 'boundary' or 'level:EXPR=VALUE', got {engage!r}")
+
+
+def _first(mask, values, fill=jnp.nan):
+    """Per lane: ``values`` at the first True of ``mask`` along the last event axis."""
+    has = jnp.any(mask, axis=-1)
+    i = jnp.argmax(mask, axis=-1)
+    v = jnp.take_along_axis(values, i.reshape(i.shape + (1,) * (values.ndim - i.ndim)),
+                            axis=i.ndim)
+    v = v.reshape(v.shape[: i.ndim] + v.shape[i.ndim + 1:])
+    return jnp.where(has.reshape(has.shape + (1,) * (v.ndim - has.ndim)), v, fill), has
+
+
+def sweep(model, param: str, start: float, stop: float, grid, *, params=None, log=(),
+          record=None, engage: str | None = None, available: float = 1.0,
+          chunk: int = 4096, out=None, resume: bool = False, progress=True,
+          settings: Settings | None = None, through_singular: bool = False):
+    """Continue ``param`` from ``start`` to ``stop`` at every point of ``grid``.
+
+    Arguments:
+        model: a model or its name.
+        param: the continuation parameter (``"eta"``).
+        start, stop: its range; each branch starts from the equilibrium at ``start``.
+        grid: name -> values for any number of model parameters, or a :class:`Grid`.
+        params: fixed values of other parameters.
+        log: grid axes that are logarithmic (checked positive; used by the heatmap).
+        record: values of ``param`` at which to record the equilibrium, eigenvalues and
+            type (refined level events, not interpolation).
+        engage: the engagement event (see :func:`engagement_condition`).
+        available: the largest ``param`` the pursuer has (``eta = 1``: full thrust).
+        chunk: grid points per compiled batch (memory bound; the last is padded).
+        out: netCDF path; finished chunks are checkpointed in ``OUT.chunks/``.
+        resume: continue a killed run from its checkpoints.
+        progress: a line per chunk on stderr (or a callable, see
+            :func:`jaxpursuit.batch.run_chunked`).
+        settings: continuation :class:`Settings`.
+
+    Returns:
+        an ``xarray.Dataset`` with one coordinate per grid axis and the variables
+        ``{param}_min``, ``feasible``, ``{param}_focus_node``, ``n_steps``, ``n_rejected``,
+        ``loop_iterations``, ``status`` (and the recorded states when ``record`` is given).
+    """
+    import xarray as xr
+
+    model = get_model(model)
+    model.check_name(param)
+    grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
+    fixed = dict(params or {})
+    for name in grid.names:
+        if name not in model.params:
+            raise GridError(f"grid axis {name!r} is not a parameter of model {model.name!r}; "
+                            f"its parameters are: {', '.join(model.params)}")
+        if name == param:
+            raise GridError(f"grid axis {name!r} is the continuation parameter; use "
+                            "--record to sample it")
+        if name in fixed:
+            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set")
+        model.check_value(name, grid.axes[name])
+    if param in fixed:
+        raise GridError(f"parameter {param!r} is the continuation parameter, not --set")
+    model.parameters(fixed)  # checks names and ranges
+    rec = [] if record is None else [float(v) for v in np.atleast_1d(record)]
+    kind, engage_expr = engagement_condition(model, engage)
+    levels = list(model.levels)
+    if kind == "level" and engage_expr not in levels:
+        levels.insert(0, engage_expr)
+    engage_idx = levels.index(engage_expr) if kind == "level" else -1
+    rec_idx = [len(levels) + j for j in range(len(rec))]
+    levels += [f"{param}={v!r}" for v in rec]
+    problem = ContinuationProblem(model, param, levels, through_singular)
+    settings = settings or Settings(max_steps=192, max_events=4 + len(rec) + len(levels))
+    settings.check()
+    n = model.n
+    start_f, stop_f = float(start), float(stop)
+
+    def chunk_fn(vals):
+        def one(v):
+            return continuation(problem, start_f, stop_f, params={**fixed, **v},
+                                settings=settings)
+
+        B = jax.vmap(one)(vals)
+        ev = B.events
+        if kind == "level":
+            m_eng = (ev.kind == K_LEVEL) & (ev.level == engage_idx)
+        else:
+            m_eng = ev.kind == K_BOUNDARY
+        eng, _ = _first(m_eng, ev.param)
+        fn, _ = _first(ev.kind == K_TYPE, ev.param)
+        res = {
+            "eng": eng, "focus_node": fn, "n_steps": B.count, "status": B.status,
+            "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
+        }
+        if rec:
+            xs, lams = [], []
+            for j in rec_idx:
+                m = (ev.kind == K_LEVEL) & (ev.level == j)
+                x, _ = _first(m, ev.x)
+                lam, _ = _first(m, ev.eigvals, jnp.nan * (1 + 1j))
+                xs.append(x)
+                lams.append(lam)
+            X = jnp.stack(xs, axis=1)  # (B, R, n)
+            LAM = jnp.stack(lams, axis=1)
+            nu, ty = jax.vmap(jax.vmap(classify))(LAM)
+            res.update(rec_x=X, rec_eig_re=jnp.real(LAM), rec_eig_im=jnp.imag(LAM),
+                       rec_n_unstable=nu, rec_type=ty)
+        return res
+
+    meta = {"model": model.name, "param": param, "start": start_f, "stop": stop_f,
+            "grid": grid.fingerprint(), "axes": list(grid.names), "fixed": fixed,
+            "record": rec, "levels": levels, "engage": [kind, engage_expr], "chunk": chunk,
+            "settings": repr(settings),
+            "through_singular": through_singular}
+    store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
+    pts = grid.points()
+    res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress)
+
+    shape, dims = grid.shape, grid.names
+    pname = param
+    coords = {k: (k, v, {"units": model.params[k].unit, "long_name": model.params[k].description,
+                         "log": int(k in grid.log)}) for k, v in grid.axes.items()}
+    eng = res["eng"].reshape(shape)
+    status = res["status"].reshape(shape)
+    # 1: engages within the available value; 0: does not (the branch reached the end of
+    # [start, stop] without engaging, or engages above it); -1: unknown (branch failed)
+    decided = np.isfinite(eng) | (status == STATUS.index("reached_end"))
+    feasible = np.where(decided, np.isfinite(eng) & (eng <= available), -1)
+    data = {
+        f"{pname}_min": (dims, eng, {"units": model.params[param].unit, "long_name":
+                         f"minimal {param} that engages ({kind}"
+                         + (f" {engage_expr}" if engage_expr else "") + "); NaN: none in "
+                         f"[{start_f:g}, {stop_f:g}]"}),
+        "feasible": (dims, feasible.astype(np.int8), {"long_name": f"{pname}_min <= "
+                     f"available ({available:g})", "flag_values": "-1 0 1",
+                     "flag_meanings": "unknown_branch_failed not_engageable engageable"}),
+        f"{pname}_focus_node": (dims, res["focus_node"].reshape(shape),
+                                {"units": model.params[param].unit,
+                                 "long_name": f"{param} of the focus/node change"}),
+        "n_steps": (dims, res["n_steps"].reshape(shape).astype(np.int32),
+                    {"long_name": "continuation points on the branch"}),
+        "n_rejected": (dims, res["n_rejected"].reshape(shape).astype(np.int32),
+                       {"long_name": "rejected continuation steps"}),
+        "loop_iterations": (dims, res["loop_iterations"].reshape(shape).astype(np.int32),
+                            {"long_name": "main-loop iterations (lock-step cost)"}),
+        "status": (dims, status.astype(np.int32),
+                   {"long_name": "branch status", "flag_values": " ".join(
+                       str(i) for i in range(len(STATUS))), "flag_meanings": " ".join(STATUS)}),
+    }
+    cds = dict(coords)
+    if rec:
+        rdim = f"{pname}_rec"
+        cds[rdim] = (rdim, np.array(rec), {"units": model.params[param].unit,
+                                           "long_name": f"recorded {param}"})
+        cds["eig"] = ("eig", np.arange(n))
+        X = res["rec_x"].reshape(shape + (len(rec), n))
+        for j, s in enumerate(model.states):
+            data[s] = (dims + (rdim,), X[..., j], {"units": model.state_units[j],
+                                                   "long_name": f"equilibrium {s}"})
+        for key, ln in (("rec_eig_re", "eigenvalue real part"),
+                        ("rec_eig_im", "eigenvalue imaginary part")):
+            data[key[4:]] = (dims + (rdim, "eig"), res[key].reshape(shape + (len(rec), n)),
+                             {"long_name": ln})
+        data["n_unstable"] = (dims + (rdim,), res["rec_n_unstable"].reshape(
+            shape + (len(rec),)).astype(np.int32), {"long_name": "unstable eigenvalues"})
+        data["type"] = (dims + (rdim,), res["rec_type"].reshape(shape + (len(rec),))
+                        .astype(np.int32), {"long_name": "equilibrium type",
+                                            "flag_meanings": ", ".join(TYPES)})
+    from .. import __version__
+
+    ds = xr.Dataset(data, coords=cds, attrs={
+        "title": f"jaxpursuit sweep of {model.name} in {param}",
+        "model": model.name, "model_description": model.description,
+        "continuation_parameter": param, "start": start_f, "stop": stop_f,
+        "available": available, "engage": f"{kind}" + (f":{engage_expr}" if engage_expr else ""),
+        "fixed_parameters": json.dumps({k: model.parameters(fixed)[k].item()
+                                        for k in model.params if k not in grid.names
+                                        and k != param}),
+        "parameter_units": json.dumps({k: v.unit for k, v in model.params.items()}),
+        "jaxpursuit_version": __version__, "log_axes": ",".join(grid.log),
+    })
+    if out is not None:
+        ds.to_netcdf(out, engine="scipy")
+        store.remove()
+    return ds
+
+
+_ = (math, ModelError)

@@ -1,0 +1,88 @@
+"""``jaxpursuit sweep``: the reachable engagement set and other grid sweeps."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["register"]
+
+
+def cmd_sweep(args) -> int:
+    from ..batch import GridError, parse_axis
+    from ..cli import ParseError, parse_sets
+    from ..models import get_model
+    from . import sweep
+
+    model = get_model(args.model)
+    sets = parse_sets(args.set, model)
+    logs = [s.strip() for s in (args.log or "").split(",") if s.strip()]
+    axes = {}
+    for g in args.grid or []:
+        name, vals = parse_axis(g, log=g.split("=", 1)[0].strip() in logs)
+        if name in axes:
+            raise GridError(f"grid axis {name!r} given twice")
+        axes[name] = vals
+    record = None
+    if args.record:
+        name, record = parse_axis(args.record)
+        if name != args.param:
+            raise ParseError(f"--record samples the continuation parameter {args.param!r}, "
+                             f"not {name!r}")
+    if not args.out.endswith(".nc"):
+        raise ParseError("--out must be a netCDF file ending in .nc")
+    ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
+               record=record, chunk=args.chunk, out=args.out, resume=args.resume,
+               available=args.available, engage=args.engage)
+    var = f"{args.param}_min"
+    feas = ds["feasible"].values
+    print(f"{feas.size} grid points: {(feas == 1).sum()} engageable, {(feas == 0).sum()} not, "
+          f"{(feas == -1).sum()} failed; {var} in "
+          f"[{float(ds[var].min()):.6g}, {float(ds[var].max()):.6g}]; wrote {args.out}")
+    if args.plot:
+        from ..plot.maps import reachable_heatmap
+
+        names = list(axes)
+        if len(names) < 2:
+            raise ParseError("--plot needs two grid axes")
+        reachable_heatmap(ds.isel({k: 0 for k in names[2:]}), args.plot, x=names[0],
+                          y=names[1])
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def register(sub) -> None:
+    s = sub.add_parser(
+        "sweep",
+        help="continue a branch at every point of a parameter grid (reachable engagement set)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example (the reachable set of the Table 1 aircraft, paper drag model):\n"
+        "  jaxpursuit sweep --model paper3d --param eta --from 1e-6 --to 1 \\\n"
+        "      --grid a=10:3000:64 --grid omega=0.01:3:64 --log a,omega \\\n"
+        "      --record eta=0.1:0.9:5 --out sweep.nc --plot reachable.png\n"
+        "a killed sweep continues with the same command plus --resume.",
+    )
+    s.add_argument("--model", required=True)
+    s.add_argument("--param", required=True, help="the continuation parameter (eta)")
+    s.add_argument("--from", dest="start", type=float, required=True,
+                   help="start value (each grid point starts from its equilibrium there)")
+    s.add_argument("--to", dest="stop", type=float, required=True, help="end value")
+    s.add_argument("--grid", action="append", metavar="NAME=LO:HI:N",
+                   help="a grid axis over any model parameter (repeatable)")
+    s.add_argument("--log", metavar="A,B", help="logarithmic grid axes")
+    s.add_argument("--record", metavar="PARAM=LO:HI:K",
+                   help="record equilibria, eigenvalues and type at K values of the parameter")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="fix a parameter")
+    s.add_argument("--available", type=float, default=1.0,
+                   help="largest available value of the parameter (default 1: full thrust)")
+    s.add_argument("--engage", default=None,
+                   help="engagement event: 'level:k=1' (default: the model's first level) "
+                   "or 'boundary'")
+    s.add_argument("--chunk", type=int, default=4096, help="grid points per batch (4096)")
+    s.add_argument("--out", required=True, help="netCDF output (checkpoints in OUT.chunks/)")
+    s.add_argument("--resume", action="store_true", help="continue a killed sweep")
+    s.add_argument("--plot", help="heatmap PNG of the minimal engaging value")
+    s.set_defaults(func=cmd_sweep)
+
+
+_ = sys

@@ -1,0 +1,166 @@
+"""The reachable engagement set against the closed form; checkpoints, devices, bad grids."""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import jaxpursuit as jp
+from jaxpursuit.batch import GridError
+from jaxpursuit.cli import main
+from jaxpursuit.sweep import sweep
+
+A = np.geomspace(20.0, 2500.0, 11)
+W = np.geomspace(0.02, 2.5, 9)
+REC = [0.2, 0.5]
+V_MAX = 124.02180604770
+KW = dict(log=("a", "omega"), record=REC, chunk=32, progress=False)
+
+
+def eta_closed(a, w):
+    return 1.225 * 37.16 * 0.1423 * (a * w) ** 2 / (2 * 49817.6)
+
+
+@pytest.fixture(scope="module")
+def ds():
+    return sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, **KW)
+
+
+def test_eta_min_closed_form(ds):
+    ref = eta_closed(A[:, None], W[None, :])
+    em = ds["eta_min"].values
+    assert em.shape == (11, 9) and list(ds["eta_min"].dims) == ["a", "omega"]
+    has = np.isfinite(em)
+    assert has.sum() > 40
+    assert np.max(np.abs(em[has] - ref[has]) / ref[has]) < 1e-8
+    # where no engagement was found the closed form is above the end value (or below start)
+    assert np.all((ref[~has] > 1.0) | (ref[~has] < 1e-5))
+    feas = ds["feasible"].values
+    aw = A[:, None] * W[None, :]
+    decided = feas >= 0
+    assert np.array_equal(feas[decided] == 1, aw[decided] < V_MAX)
+    assert np.all(feas[aw > V_MAX] == 0)
+    # the focus/node throttle is 0.8 eta_min (k = 2/sqrt 5)
+    fn = ds["eta_focus_node"].values
+    assert np.nanmax(np.abs(fn[has] - 0.8 * ref[has]) / ref[has]) < 1e-8
+    assert ds["eta_min"].attrs["units"] == "-" and ds["a"].attrs["units"] == "m"
+    assert ds.attrs["model"] == "paper3d"
+
+
+def test_recorded_equilibria(ds):
+    c = jp.constants(jp.paper3d.parameters(a=A[:, None], omega=W[None, :]))
+    for j, eta in enumerate(REC):
+        k = np.sqrt(eta * np.asarray(c["C1"]) / np.asarray(c["C2"]))
+        got = ds["k"].isel(eta_rec=j).values
+        ok = k < 1
+        assert np.nanmax(np.abs(got[ok] - k[ok])) < 1e-10
+        assert np.all(np.isnan(got[~ok]))
+        r = ds["r"].isel(eta_rec=j).values
+        assert np.nanmax(np.abs(r[ok] - np.sqrt(1 - k[ok] ** 2))) < 1e-9
+        # the speed eigenvalue -2 C2 k is among the recorded ones
+        lam = ds["eig_re"].isel(eta_rec=j).values
+        sp = -2 * np.asarray(c["C2"]) * k
+        d = np.min(np.abs(lam - sp[..., None]), axis=-1)
+        assert np.nanmax(d[ok]) < 1e-9
+        assert np.all(ds["n_unstable"].isel(eta_rec=j).values[ok] == 0)
+
+
+def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
+    out = tmp_path / "s.nc"
+
+    class Stop(Exception):
+        pass
+
+    def kill_after_two(i, n, done, total, el):
+        if i == 1:
+            raise Stop
+
+    with pytest.raises(Stop):
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out),
+              **{**KW, "progress": kill_after_two})
+    chunks = sorted(pathlib.Path(f"{out}.chunks").glob("chunk_*.npz"))
+    assert len(chunks) == 2 and not out.exists()
+    # without --resume an unfinished checkpoint is not overwritten
+    with pytest.raises(GridError, match="resume"):
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out), **KW)
+    # a different sweep may not resume it
+    with pytest.raises(GridError, match="different"):
+        sweep("paper3d", "eta", 1e-5, 0.9, {"a": A, "omega": W}, out=str(out), resume=True,
+              **KW)
+    done = []
+    res = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out), resume=True,
+                **{**KW, "progress": lambda i, *a: done.append(i)})
+    assert done == [0, 1, 2, 3]
+    assert not pathlib.Path(f"{out}.chunks").exists()
+    disk = xr.load_dataset(out, engine="scipy")
+    for name in ds.data_vars:
+        for other in (res, disk):
+            assert np.array_equal(np.asarray(other[name].values), np.asarray(ds[name].values),
+                                  equal_nan=True), name
+
+
+def test_two_devices_same_dataset(tmp_path, ds):
+    script = tmp_path / "run.py"
+    out = tmp_path / "two.nc"
+    script.write_text(
+        "import numpy as np, jax, jaxpursuit\n"
+        "from jaxpursuit.sweep import sweep\n"
+        "assert jax.device_count() == 2\n"
+        f"sweep('paper3d', 'eta', 1e-5, 1.0, {{'a': np.geomspace(20.0, 2500.0, 11), "
+        f"'omega': np.geomspace(0.02, 2.5, 9)}}, log=('a', 'omega'), record={REC!r}, "
+        f"chunk=32, progress=False, out={str(out)!r})\n"
+    )
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    subprocess.run([sys.executable, str(script)], check=True, env=env, timeout=600)
+    two = xr.load_dataset(out, engine="scipy")
+    # each device runs exactly the chunks one device would: integer results are identical,
+    # floating ones agree to rounding (XLA fuses the partitioned program differently)
+    for name in ds.data_vars:
+        x, y = two[name].values, ds[name].values
+        if np.issubdtype(y.dtype, np.integer):
+            assert np.array_equal(x, y), name
+        else:
+            assert np.array_equal(np.isnan(x), np.isnan(y)), name
+            ok = ~np.isnan(y)
+            assert np.allclose(x[ok], y[ok], rtol=1e-13, atol=1e-15), name
+
+
+@pytest.mark.parametrize(
+    "grid, kw, match",
+    [
+        ({}, {}, "no axes"),
+        ({"a": []}, {}, "empty"),
+        ({"a": [-1.0, 10.0]}, {"log": ("a",)}, "logarithmic"),
+        ({"wingspan": [1.0, 2.0]}, {}, "not a parameter"),
+        ({"a": [10.0, 20.0]}, {"params": {"a": 5.0}}, "both a grid axis"),
+        ({"eta": [0.1, 0.2]}, {}, "continuation parameter"),
+        ({"a": [10.0, -20.0]}, {}, "'a'"),
+    ],
+)
+def test_bad_grids(grid, kw, match):
+    with pytest.raises((GridError, jp.ModelError), match=match):
+        sweep("paper3d", "eta", 1e-5, 1.0, grid, progress=False, **kw)
+
+
+def test_sweep_cli(tmp_path, capsys):
+    out, png = tmp_path / "c.nc", tmp_path / "c.png"
+    rc = main(["sweep", "--model", "paper3d", "--param", "eta", "--from", "1e-5", "--to", "1",
+               "--grid", "a=20:2500:11", "--grid", "omega=0.02:2.5:9", "--log", "a,omega",
+               "--record", "eta=0.2:0.5:2", "--chunk", "32", "--out", str(out),
+               "--plot", str(png)])
+    assert rc == 0
+    d = xr.load_dataset(out, engine="scipy")
+    ref = eta_closed(d["a"].values[:, None], d["omega"].values[None, :])
+    em = d["eta_min"].values
+    ok = np.isfinite(em)
+    assert np.max(np.abs(em[ok] - ref[ok]) / ref[ok]) < 1e-8
+    assert json.loads(d.attrs["fixed_parameters"])["Tm"] == 49817.6
+    assert png.stat().st_size > 10_000
+    assert main(["sweep", "--model", "paper3d", "--param", "eta", "--from", "1e-5", "--to",
+                 "1", "--grid", "a=-1:10:3", "--log", "a", "--out", str(out)]) == 2
+    assert "logarithmic" in capsys.readouterr().err
