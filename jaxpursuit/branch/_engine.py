@@ -27,7 +27,7 @@ from jax import lax
 from ..linalg import char_poly, det, discriminant, eigvals, hopf_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
-from ._levels import parse_level
+from ._levels import Level, parse_level
 from ._newton import newton, value_and_jacobian
 from ._result import (
     BOUNDARY,
@@ -84,8 +84,15 @@ class ContinuationProblem(eqx.Module):
         specs = model.levels if levels is None else tuple(levels)
         self.model = model
         self.param = param
-        self.levels = tuple(parse_level(model, s) for s in specs)
+        # the model's declared constraints are always watched, as level events by name
+        cons = tuple(_constraint_level(model, name) for name in model.constraints)
+        self.levels = tuple(parse_level(model, s) for s in specs) + cons
         self.through_singular = bool(through_singular)
+
+
+@functools.lru_cache(maxsize=256)
+def _constraint_level(model, name):
+    return Level(name, model.constraints[name])
 
 
 class _Ctx:

@@ -90,6 +90,12 @@ class Model:
         levels: level expressions of interest by default (e.g. ``("k=1",)``).
         periodic: state name -> period for angle-like states (``{"phi": 2 pi}``): a branch
             that comes back to its start modulo the period is a closed curve.
+        constraints: name -> ``margin(x, p)``, satisfied where the margin is >= 0 (stall:
+            ``CLmax - CL``; structure: ``n_max - n``). Continuation reports where a branch
+            crosses each (level events named after the constraint); sweeps label grid
+            points by the constraint that binds at engagement.
+        parameter_sets: named sets of parameter values (``{"textbook": {"CD0": ...}}``),
+            applied with :meth:`parameters` ``(set_name=...)``.
     """
 
     def __init__(
@@ -109,6 +115,8 @@ class Model:
         derived: Callable | None = None,
         levels: tuple[str, ...] = (),
         periodic: Mapping[str, float] | None = None,
+        constraints: Mapping[str, Callable] | None = None,
+        parameter_sets: Mapping[str, Mapping[str, float]] | None = None,
     ):
         if not states:
             raise ModelError("a model needs at least one state")
@@ -133,6 +141,12 @@ class Model:
         self.derived = derived
         self.levels = tuple(levels)
         self.periodic = dict(periodic or {})
+        self.constraints = dict(constraints or {})
+        self.parameter_sets = {k: dict(v) for k, v in (parameter_sets or {}).items()}
+        for sname, vals in self.parameter_sets.items():
+            for k in vals:
+                if k not in self.params:
+                    raise ModelError(f"parameter set {sname!r} names unknown parameter {k!r}")
         for s in self.periodic:
             if s not in self.states:
                 raise ModelError(f"periodic state {s!r} is not a state of model {name!r}")
@@ -173,14 +187,22 @@ class Model:
                 f"allowed range {spec.range_text()} ({spec.unit}: {spec.description})"
             )
 
-    def parameters(self, overrides: Mapping | None = None, **kw) -> dict:
-        """The full parameter dictionary: defaults updated with ``overrides``, as float64.
+    def parameters(self, overrides: Mapping | None = None, set_name: str | None = None,
+                   **kw) -> dict:
+        """The full parameter dictionary: defaults, then the named parameter set
+        ``set_name`` (see ``parameter_sets``), then ``overrides``, as float64.
 
         Unknown names, NaN/inf and out-of-range values raise :class:`ModelError` naming
         the parameter and its allowed range. Arrays are allowed (for batches); they are
         checked element by element where they are concrete.
         """
-        given = dict(overrides or {})
+        given = {}
+        if set_name is not None:
+            if set_name not in self.parameter_sets:
+                raise ModelError(f"unknown parameter set {set_name!r} for model {self.name!r}; "
+                                 f"its sets are: {', '.join(self.parameter_sets) or 'none'}")
+            given.update(self.parameter_sets[set_name])
+        given.update(overrides or {})
         given.update(kw)
         for k, v in given.items():
             self.check_value(k, v)
@@ -237,4 +259,8 @@ class Model:
                 f"  {k:>6} = {spec.default:<12g} [{spec.unit}]  {spec.description}"
                 f"  range {spec.range_text()}"
             )
+        for sname, vals in self.parameter_sets.items():
+            lines.append(f"  set {sname}: " + ", ".join(f"{k}={v:g}" for k, v in vals.items()))
+        if self.constraints:
+            lines.append("  constraints (margin >= 0): " + ", ".join(self.constraints))
         return "\n".join(lines)

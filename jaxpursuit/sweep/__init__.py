@@ -125,10 +125,20 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         else:
             m_eng = ev.kind == K_BOUNDARY
         eng, _ = _first(m_eng, ev.param)
+        x_eng, _ = _first(m_eng, ev.x)
         fn, _ = _first(ev.kind == K_TYPE, ev.param)
+        margins = {}
+        for cname, cfn in model.constraints.items():
+            def margin(v, x, e, cfn=cfn):
+                q = model.parameters({**fixed, **v})
+                q[param] = e
+                return cfn(x, q)
+
+            margins[f"margin_{cname}"] = jax.vmap(margin)(vals, x_eng, eng)
         res = {
             "eng": eng, "focus_node": fn, "n_steps": B.count, "status": B.status,
             "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
+            **margins,
         }
         if rec:
             xs, lams = [], []
@@ -163,7 +173,15 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     # 1: engages within the available value; 0: does not (the branch reached the end of
     # [start, stop] without engaging, or engages above it); -1: unknown (branch failed)
     decided = np.isfinite(eng) | (status == STATUS.index("reached_end"))
-    feasible = np.where(decided, np.isfinite(eng) & (eng <= available), -1)
+    # the binding limit: 0 none, 1 thrust, 2 + j the j-th declared constraint (violated at
+    # the engagement point), -1 unknown (the branch failed)
+    cnames = list(model.constraints)
+    binding = np.where(np.isfinite(eng) & (eng <= available), 0, 1)
+    for j, cname in enumerate(cnames):
+        mj = res[f"margin_{cname}"].reshape(shape)
+        binding = np.where((binding == 0) & (mj < 0), 2 + j, binding)
+    binding = np.where(decided, binding, -1)
+    feasible = np.where(decided, binding == 0, -1)
     data = {
         f"{pname}_min": (dims, eng, {"units": model.params[param].unit, "long_name":
                          f"minimal {param} that engages ({kind}"
@@ -172,6 +190,13 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         "feasible": (dims, feasible.astype(np.int8), {"long_name": f"{pname}_min <= "
                      f"available ({available:g})", "flag_values": "-1 0 1",
                      "flag_meanings": "unknown_branch_failed not_engageable engageable"}),
+        "binding": (dims, binding.astype(np.int8), {
+            "long_name": "the limit that binds", "flag_values": " ".join(
+                str(v) for v in range(-1, 2 + len(cnames))),
+            "flag_meanings": " ".join(["unknown_branch_failed", "none", "thrust"] + cnames)}),
+        **{f"margin_{c}": (dims, res[f"margin_{c}"].reshape(shape), {
+            "long_name": f"margin of constraint {c} at engagement (>= 0: satisfied)"})
+           for c in cnames},
         f"{pname}_focus_node": (dims, res["focus_node"].reshape(shape),
                                 {"units": model.params[param].unit,
                                  "long_name": f"{param} of the focus/node change"}),
