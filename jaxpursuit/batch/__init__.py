@@ -175,7 +175,7 @@ def _sharding():
 
 def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
                 store: ChunkStore | None = None, progress: bool | Callable = True,
-                label: str = "sweep") -> dict[str, np.ndarray]:
+                label: str = "sweep", jit: bool = True) -> dict[str, np.ndarray]:
     """Run ``fn`` over all lanes of ``inputs`` in chunks of ``chunk`` lanes.
 
     The lanes are cut into chunks of ``chunk`` lanes (the last padded with copies of its
@@ -192,6 +192,8 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         store: a :class:`ChunkStore` to checkpoint into and resume from.
         progress: print a line per group of chunks to stderr, or a callable
             ``(i, n, done, total, seconds)`` (it may raise to stop the run).
+        label: the prefix of the progress lines.
+        jit: compile ``fn`` (``False`` for a function that compiles its own kernels).
 
     Returns:
         name -> array over all lanes, in input order.
@@ -206,7 +208,7 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     c = min(int(chunk), N)
     n_chunks = int(math.ceil(N / c))
     n_groups = int(math.ceil(n_chunks / ndev))
-    jfn = jax.jit(fn)
+    jfn = jax.jit(fn) if jit else fn
     parts: list = [None] * n_chunks
     t0 = time.perf_counter()
     for g in range(n_groups):

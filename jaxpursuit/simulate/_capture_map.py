@@ -1,10 +1,10 @@
 """Capture-time maps: the time to capture over a grid of parameters and/or initial states,
 as an ``xarray.Dataset``.
 
-The grid is solved in chunks of fixed size (the last one padded), so one compiled kernel
-serves the whole map and memory stays bounded. This is a self-contained chunk loop; the
-shared grid/chunk/checkpoint mechanism of the sweeps (``jaxpursuit.batch``) is meant to
-replace it.
+The grid runs through the same chunk / device / checkpoint mechanism as the continuation
+sweeps (:func:`jaxpursuit.batch.run_chunked`): chunks of fixed size (the last one padded),
+so one compiled kernel serves the whole map and memory stays bounded, and with ``out=``
+each finished chunk is checkpointed so a killed map resumes.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..batch import run_chunked
 from ..models import Model, ModelError, get_model
 from ._ensemble import ensemble
 from ._events import CAPTURED, STATUS
@@ -41,6 +42,8 @@ def capture_time_map(
     max_steps: int = 16384,
     chunk_size: int = 2048,
     progress: Callable[[int, int, float], None] | None = None,
+    out=None,
+    resume: bool = False,
 ):
     """Capture time over a grid of parameters and/or initial states.
 
@@ -61,6 +64,8 @@ def capture_time_map(
         rtol, atol, solver, max_steps: integration settings (see :func:`ensemble`).
         chunk_size: lanes per compiled call.
         progress: ``progress(done, total, seconds)`` after each chunk.
+        out: netCDF path to write; finished chunks are checkpointed in ``OUT.chunks/``.
+        resume: continue a killed map from its checkpoints.
 
     Returns:
         an ``xarray.Dataset`` with coordinates named after the grid axes and variables
@@ -99,17 +104,12 @@ def capture_time_map(
     chunk = max(1, min(int(chunk_size), total))
     model.parameters({**params, **{k: v for k, v in cols.items() if k in model.params}})
 
-    out = {k: [] for k in ("t", "status", "steps", "x")}
-    t_start = _time.perf_counter()
-    for start in range(0, total, chunk):
-        stop = min(start + chunk, total)
-        n = stop - start
-        # pad the last chunk (repeat its last point) so every chunk has the same shape
-        idx = np.minimum(np.arange(start, start + chunk), stop - 1)
+    def solve_chunk(lanes):
+        chunk = len(next(iter(lanes.values())))
         p_chunk = dict(params)
-        p_chunk.update({k: v[idx] for k, v in cols.items() if k in model.params})
+        p_chunk.update({k: v for k, v in lanes.items() if k in model.params})
         given = {s: np.full(chunk, float(x0[s])) for s in x0}
-        given.update({s: v[idx] for s, v in cols.items() if s in model.states})
+        given.update({s: v for s, v in lanes.items() if s in model.states})
         missing = [s for s in model.states if s not in given]
         if missing:
             centre = centre_state(model, p_chunk)
@@ -120,21 +120,35 @@ def capture_time_map(
             r_capture=r_capture, conditions=conditions, rtol=rtol, atol=atol, solver=solver,
             max_steps=max_steps,
         )
-        status = np.asarray(e.status)[:n]
-        out["t"].append(np.where(status == CAPTURED, np.asarray(e.event_t)[:n], np.nan))
-        out["status"].append(status)
-        out["steps"].append(np.asarray(e.num_steps)[:n])
-        out["x"].append(np.asarray(e.x_final)[:n])
+        status = np.asarray(e.status)
+        return {"t": np.where(status == CAPTURED, np.asarray(e.event_t), np.nan),
+                "status": status, "steps": np.asarray(e.num_steps),
+                "x": np.asarray(e.x_final)}
+
+    t_start = _time.perf_counter()
+    store = None
+    if out is not None:
+        from ..batch import ChunkStore
+
+        meta = {"kind": "capture_time_map", "model": model.name, "grid": {
+            k: np.asarray(v).tolist() for k, v in cols.items()}, "params": params,
+            "x0": x0, "schedules": repr(schedules), "r_capture": r_capture, "t0": t0,
+            "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk, "max_steps": max_steps}
+        store = ChunkStore(f"{out}.chunks", meta, resume)
+
+    def report(i, n, done, total_, seconds):
         if progress is not None:
-            progress(stop, total, _time.perf_counter() - t_start)
+            progress(done, total_, seconds)
+
+    cat = run_chunked(solve_chunk, {k: np.asarray(v, float) for k, v in cols.items()}, chunk,
+                      store=store, progress=report, label="capture map", jit=False)
 
     dims = tuple(grid)
     coords = {k: _axis(cols[k], shape, i) for i, k in enumerate(dims)}
-    cat = {k: np.concatenate(v) for k, v in out.items()}
     data = {
         "capture_time": (dims, cat["t"].reshape(shape)),
         "status": (dims, cat["status"].reshape(shape).astype(np.int8)),
-        "num_steps": (dims, cat["steps"].reshape(shape)),
+        "num_steps": (dims, cat["steps"].reshape(shape).astype(np.int32)),
     }
     for i, s in enumerate(model.states):
         data[f"final_{s}"] = (dims, cat["x"][:, i].reshape(shape))
@@ -153,6 +167,9 @@ def capture_time_map(
         status_names=", ".join(f"{i}: {s}" for i, s in enumerate(STATUS)),
         seconds=float(_time.perf_counter() - t_start),
     )
+    if out is not None:
+        ds.to_netcdf(out, engine="scipy")
+        store.remove()
     return ds
 
 

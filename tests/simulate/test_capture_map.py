@@ -78,3 +78,30 @@ def test_map_bad_input(grid, kwargs, match):
     kwargs = {"r_capture": 1.0, **kwargs}
     with pytest.raises(ModelError, match=match):
         sim.capture_time_map("paper3d_rt", grid, **kwargs)
+
+
+def test_map_checkpoint_resume(eta_omega_map, tmp_path):
+    """The map runs through the shared chunk store: killed after one chunk, resumed, equal."""
+    import xarray as xr
+
+    from jaxpursuit.batch import GridError
+
+    out = tmp_path / "map.nc"
+
+    class Stop(Exception):
+        pass
+
+    def kill(done, total, seconds):
+        raise Stop
+
+    args = ("paper3d_rt", {"eta": [0.6, 0.66, 0.9], "omega": [0.8, 1.0]})
+    kw = dict(r_capture=1.0, t1=300.0, rtol=1e-10, atol=1e-10, chunk_size=4, out=str(out))
+    with pytest.raises(Stop):
+        sim.capture_time_map(*args, progress=kill, **kw)
+    with pytest.raises(GridError, match="resume"):
+        sim.capture_time_map(*args, **kw)
+    ds = sim.capture_time_map(*args, resume=True, **kw)
+    disk = xr.load_dataset(out, engine="scipy")
+    for d in (ds, disk):
+        assert np.array_equal(d.capture_time.values, eta_omega_map.capture_time.values,
+                              equal_nan=True)
