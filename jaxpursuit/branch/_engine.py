@@ -152,6 +152,22 @@ class _Ctx:
         m = self.prob.model
         return jax.jacfwd(m.f)(u[: self.n], self.q(u[self.n]))
 
+    def type_test(self, J):
+        """The focus/node test (see ``pair_ref``)."""
+        disc = discriminant(J)
+        if self.pair_ref is not None and self.n == 3:
+            # the real root next to pair_ref, by Newton on the characteristic polynomial
+            # (smooth in the point, unlike picking among computed eigenvalues)
+            c2, c1, c0 = char_poly(J)
+            lr = self.pair_ref
+            for _ in range(5):
+                pv = ((lr + c2) * lr + c1) * lr + c0
+                dp = (3.0 * lr + 2.0 * c2) * lr + c1
+                lr = lr - pv / jnp.where(dp == 0, 1.0, dp)
+            bq = c2 + lr
+            disc = bq * bq - 4.0 * (c1 + lr * bq)
+        return disc
+
     def point(self, u, t, A, bp):
         """Eigenvalues, stability and the test vector at a branch point."""
         J = self.jac_orig(u, A)
@@ -169,17 +185,6 @@ class _Ctx:
             for lev in self.prob.levels
         ]
         disc = discriminant(J, lam)
-        if self.pair_ref is not None and self.n == 3:
-            # the real root next to pair_ref, by Newton on the characteristic polynomial
-            # (smooth in the point, unlike picking among computed eigenvalues)
-            c2, c1, c0 = char_poly(J)
-            lr = self.pair_ref
-            for _ in range(5):
-                pv = ((lr + c2) * lr + c1) * lr + c0
-                dp = (3.0 * lr + 2.0 * c2) * lr + c1
-                lr = lr - pv / jnp.where(dp == 0, 1.0, dp)
-            bq = c2 + lr
-            disc = bq * bq - 4.0 * (c1 + lr * bq)
         tests = jnp.stack(
             [t[self.n], bp, hopf_test(J, lam), nu.astype(jnp.float64), disc,
              dom, u[self.n] - self.edge, crit]
@@ -480,36 +485,62 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     nu_a, nu_b = NU[:-1], NU[1:]
     eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
     dstab = nu_a != nu_b
-    # detectors: (kind, refined column, bisect, level index); the Hopf point is detected by
-    # its test function and a change of the unstable count, and refined on the real part
-    # closest to zero (the Hopf test also vanishes at neutral saddles)
-    dets = [(K_FOLD, C_FOLD, False, -1), (K_HOPF, C_CRIT, False, -1), (K_BP, C_BP, False, -1),
-            (K_STAB, C_CRIT, False, -1), (K_TYPE, C_TYPE, prob.model.n > 3, -1)]
-    masks = [sc[:, C_FOLD], sc[:, C_HOPF] & eig_ok & dstab, sc[:, C_BP],
-             eig_ok & dstab, sc[:, C_TYPE] & eig_ok]
+    # Detectors, each refined by its own loop with its own test function (so each Illinois
+    # iteration evaluates only what that test needs: under vmap a dynamic switch between
+    # tests would evaluate all of them). The Hopf point is detected by its test function
+    # and a change of the unstable count, and refined on the real part closest to zero
+    # (the Hopf test also vanishes at neutral saddles).
+    model = prob.model
+
+    def t_fold(c, v, t0):
+        return c.tangent(v, t0)[0][n]
+
+    def t_bp(c, v, t0):
+        return c.tangent(v, t0)[2]
+
+    def t_crit(c, v, t0):
+        _, A = value_and_jacobian(c.F, v)
+        re = jnp.real(eigvals(c.jac_orig(v, A)))
+        return re[jnp.argmin(jnp.abs(re))]
+
+    def t_type(c, v, t0):
+        _, A = value_and_jacobian(c.F, v)
+        return c.type_test(c.jac_orig(v, A))
+
+    def t_dom(c, v, t0):
+        return c.domain(v)
+
+    dets = [(K_FOLD, t_fold, None, sc[:, C_FOLD]),
+            (K_HOPF, t_crit, None, sc[:, C_HOPF] & eig_ok & dstab),
+            (K_BP, t_bp, None, sc[:, C_BP]),
+            (K_STAB, t_crit, None, eig_ok & dstab),
+            (K_TYPE, t_type, None, sc[:, C_TYPE] & eig_ok)]
     if prob.through_singular:
-        dets.append((K_BOUNDARY, C_DOM, False, -1))
-        masks.append(sc[:, C_DOM])
-    for jl in range(L):
-        cg, cd = C_LEV + jl, C_LEV + L + jl
-        dets.append((K_LEVEL, cg, False, jl))
+        dets.append((K_BOUNDARY, t_dom, None, sc[:, C_DOM]))
+    if L:
+        # all level functions share two loops (crossings, touches); the level index of an
+        # event is data, and evaluating every level function is cheap
+        def g_all(c, v):
+            return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
+                              for lev in prob.levels])
+
+        def t_lev(c, v, t0, jl):
+            return g_all(c, v)[jl]
+
+        def t_touch(c, v, t0, jl):
+            t = c.tangent(v, t0)[0]
+            return jax.jvp(lambda w: g_all(c, w), (v,), (t,))[1][jl]
+
+        cg = slice(C_LEV, C_LEV + L)
+        cd = slice(C_LEV + L, C_LEV + 2 * L)
         # at a singular end point the end-of-branch check below reports the levels reached
         # there (refining onto r = 0 on the original field would be ill-conditioned)
-        at_end = (bnd_end & (idx + 2 == count)
-                  & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol))
-        masks.append(sc[:, cg] & ~at_end)
-        dets.append((-K_LEVEL, cd, False, jl))  # touch: extremum of g along the branch
+        last = (idx + 2 == count)[:, None]
+        at_end = bnd_end & last & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol)
+        dets.append((K_LEVEL, t_lev, "levels", sc[:, cg] & ~at_end))
         small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
-        # at a singular end point the end-of-branch check below reports levels reached
-        masks.append(sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & (idx + 2 == count)))
-    D = len(dets)
-    M = jnp.stack(masks, axis=1).reshape(-1)
-    found = jnp.nonzero(M, size=E, fill_value=0)[0]
-    n_found = jnp.minimum(jnp.sum(M), E)
-    kinds = jnp.array([d[0] for d in dets], jnp.int32)
-    cols = jnp.array([d[1] for d in dets], jnp.int32)
-    bis = jnp.array([d[2] for d in dets], bool)
-    levi = jnp.array([d[3] for d in dets], jnp.int32)
+        dets.append((-K_LEVEL, t_touch, "levels",
+                     sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
 
     empty = Events(
         kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
@@ -518,36 +549,60 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         level=jnp.full((E,), -1, jnp.int32), step=jnp.full((E,), -1, jnp.int32),
         count=jnp.zeros((), jnp.int32),
     )
+    per_det, n_ref = [], jnp.zeros((), jnp.int32)
+    for kind0, test, lev_kind, mask in dets:
+        has_lev = lev_kind == "levels"
+        width = L if has_lev else 1
+        flat = mask.reshape(-1)
+        found = jnp.nonzero(flat, size=E, fill_value=0)[0].astype(jnp.int32)
+        n_d = jnp.minimum(jnp.sum(flat), E).astype(jnp.int32)
+        is_type = kind0 == K_TYPE
 
-    def refine_one(k, carry):
-        ev, n_it = carry
-        flat = found[k]
-        step, d = (flat // D).astype(jnp.int32), (flat % D).astype(jnp.int32)
-        u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
-        col = cols[d]
-        # the real eigenvalue at the bracket end that has a complex pair (focus/node change)
-        l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
-        cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
-        lc = jnp.where(cplx0, l0, l1)
-        ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
-        ctx_k = _Ctx(prob, ctx.p, st, pair_ref=ref)
-        v, t, conv, it, _ = _refine(ctx_k, u0, t0, u1, col, 0.0, bis[d], st.refine_iters)
-        _, A, bp = ctx.tangent(v, t0)
-        lam, _, _, tv = ctx.point(v, t, A, bp)
-        kind = kinds[d]
-        touch = kind < 0
-        keep = jnp.where(touch, jnp.abs(tv[jnp.maximum(col - L, 0)]) <= st.touch_tol, True)
-        kind = jnp.where(keep, jnp.abs(kind), 0)
-        ev = Events(
-            kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
-            x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
-            bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
-            converged=ev.converged.at[k].set(conv), level=ev.level.at[k].set(levi[d]),
-            step=ev.step.at[k].set(step), count=ev.count,
-        )
-        return ev, n_it + it
+        def refine_one(k, carry, test=test, kind0=kind0, has_lev=has_lev, width=width,
+                       is_type=is_type, found=found):
+            ev, n_it = carry
+            step, jl = found[k] // width, found[k] % width
+            tst = (lambda c, w, t0: test(c, w, t0, jl)) if has_lev else test
+            jl = jl if has_lev else jnp.int32(-1)
+            u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
+            ctx_k = ctx
+            if is_type:
+                # the real eigenvalue at the bracket end that has a complex pair
+                l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
+                cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
+                lc = jnp.where(cplx0, l0, l1)
+                ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
+                ctx_k = _Ctx(prob, ctx.p, st, pair_ref=ref)
+            v, t, conv, it, _ = _refine(
+                ctx_k, u0, t0, u1, 0, 0.0, is_type and model.n > 3, st.refine_iters,
+                test_fn=lambda w: tst(ctx_k, w, t0))
+            _, A = value_and_jacobian(ctx.F, v)
+            lam = eigvals(ctx.jac_orig(v, A))
+            lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
+            kind = jnp.int32(abs(kind0))
+            if kind0 < 0:  # a touch counts only where the level is (nearly) reached
+                g = g_all(ctx, v)[jl]
+                kind = jnp.where(jnp.abs(g) <= st.touch_tol, kind, 0)
+            ev = Events(
+                kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
+                x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
+                bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
+                converged=ev.converged.at[k].set(conv),
+                level=ev.level.at[k].set(jnp.asarray(jl, jnp.int32)),
+                step=ev.step.at[k].set(step), count=ev.count,
+            )
+            return ev, n_it + it
 
-    ev, n_ref = lax.fori_loop(0, n_found, refine_one, (empty, jnp.zeros((), jnp.int32)))
+        ev_d, it_d = lax.fori_loop(0, n_d, refine_one, (empty, jnp.zeros((), jnp.int32)))
+        per_det.append(ev_d)
+        n_ref = n_ref + it_d
+    # merge: in order along the branch (then detector order), the first E
+    allev = jax.tree.map(lambda *z: jnp.concatenate(z) if z[0].ndim else z[0], *per_det)
+    key = jnp.where(allev.kind > 0, allev.step, S + 1) * (len(dets) + 1) + jnp.repeat(
+        jnp.arange(len(dets)), E)
+    order = jnp.argsort(key, stable=True)[:E]
+    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, allev)
+    n_found = jnp.sum(ev.kind > 0).astype(jnp.int32)
 
     # end-of-branch events: the singular boundary, and levels reached exactly there
     extra = [(K_BOUNDARY, -1, bnd_end)]

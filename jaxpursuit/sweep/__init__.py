@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -61,6 +62,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         model: a model or its name.
         param: the continuation parameter (``"eta"``).
         start, stop: its range; each branch starts from the equilibrium at ``start``.
+            ``start`` may be a function ``start(p)`` of the grid point's parameters (e.g.
+            ``lambda p: 0.05 * jaxpursuit.constants(p)["eta_engage"]``).
         grid: name -> values for any number of model parameters, or a :class:`Grid`.
         params: fixed values of other parameters.
         log: grid axes that are logarithmic (checked positive; used by the heatmap).
@@ -111,58 +114,27 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     settings = settings or Settings(max_steps=192, max_events=4 + len(rec) + len(levels))
     settings.check()
     n = model.n
-    start_f, stop_f = float(start), float(stop)
+    start_fn = start if callable(start) else None
+    start_f = float("nan") if start_fn else float(start)
+    stop_f = float(stop)
+
+    static = _Static(problem, kind, engage_idx, tuple(rec_idx), start_fn)
+    fixed_a = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
+    start_a, stop_a = jnp.asarray(start_f, jnp.float64), jnp.asarray(stop_f, jnp.float64)
 
     def chunk_fn(vals):
-        def one(v):
-            return continuation(problem, start_f, stop_f, params={**fixed, **v},
-                                settings=settings)
+        return _chunk(static, vals, fixed_a, start_a, stop_a, settings)
 
-        B = jax.vmap(one)(vals)
-        ev = B.events
-        if kind == "level":
-            m_eng = (ev.kind == K_LEVEL) & (ev.level == engage_idx)
-        else:
-            m_eng = ev.kind == K_BOUNDARY
-        eng, _ = _first(m_eng, ev.param)
-        x_eng, _ = _first(m_eng, ev.x)
-        fn, _ = _first(ev.kind == K_TYPE, ev.param)
-        margins = {}
-        for cname, cfn in model.constraints.items():
-            def margin(v, x, e, cfn=cfn):
-                q = model.parameters({**fixed, **v})
-                q[param] = e
-                return cfn(x, q)
-
-            margins[f"margin_{cname}"] = jax.vmap(margin)(vals, x_eng, eng)
-        res = {
-            "eng": eng, "focus_node": fn, "n_steps": B.count, "status": B.status,
-            "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
-            **margins,
-        }
-        if rec:
-            xs, lams = [], []
-            for j in rec_idx:
-                m = (ev.kind == K_LEVEL) & (ev.level == j)
-                x, _ = _first(m, ev.x)
-                lam, _ = _first(m, ev.eigvals, jnp.nan * (1 + 1j))
-                xs.append(x)
-                lams.append(lam)
-            X = jnp.stack(xs, axis=1)  # (B, R, n)
-            LAM = jnp.stack(lams, axis=1)
-            nu, ty = jax.vmap(jax.vmap(classify))(LAM)
-            res.update(rec_x=X, rec_eig_re=jnp.real(LAM), rec_eig_im=jnp.imag(LAM),
-                       rec_n_unstable=nu, rec_type=ty)
-        return res
-
-    meta = {"model": model.name, "param": param, "start": start_f, "stop": stop_f,
+    meta = {"model": model.name, "param": param,
+            "start": getattr(start_fn, "__qualname__", None) if start_fn else start_f,
+            "stop": stop_f,
             "grid": grid.fingerprint(), "axes": list(grid.names), "fixed": fixed,
             "record": rec, "levels": levels, "engage": [kind, engage_expr], "chunk": chunk,
             "settings": repr(settings),
             "through_singular": through_singular}
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
     pts = grid.points()
-    res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress)
+    res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress, jit=False)
 
     shape, dims = grid.shape, grid.names
     pname = param
@@ -186,7 +158,7 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         f"{pname}_min": (dims, eng, {"units": model.params[param].unit, "long_name":
                          f"minimal {param} that engages ({kind}"
                          + (f" {engage_expr}" if engage_expr else "") + "); NaN: none in "
-                         f"[{start_f:g}, {stop_f:g}]"}),
+                         f"[{'start(p)' if start_fn else f'{start_f:g}'}, {stop_f:g}]"}),
         "feasible": (dims, feasible.astype(np.int8), {"long_name": f"{pname}_min <= "
                      f"available ({available:g})", "flag_values": "-1 0 1",
                      "flag_meanings": "unknown_branch_failed not_engageable engageable"}),
@@ -234,7 +206,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     ds = xr.Dataset(data, coords=cds, attrs={
         "title": f"jaxpursuit sweep of {model.name} in {param}",
         "model": model.name, "model_description": model.description,
-        "continuation_parameter": param, "start": start_f, "stop": stop_f,
+        "continuation_parameter": param, "stop": stop_f,
+        "start": str(getattr(start_fn, "__qualname__", "function")) if start_fn else start_f,
         "available": available, "engage": f"{kind}" + (f":{engage_expr}" if engage_expr else ""),
         "fixed_parameters": json.dumps({k: model.parameters(fixed)[k].item()
                                         for k in model.params if k not in grid.names
@@ -246,6 +219,68 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         ds.to_netcdf(out, engine="scipy")
         store.remove()
     return ds
+
+
+class _Static(eqx.Module):
+    """What a compiled chunk depends on statically (one compilation per distinct value)."""
+
+    problem: ContinuationProblem = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    engage_idx: int = eqx.field(static=True)
+    rec_idx: tuple = eqx.field(static=True)
+    start_fn: object = eqx.field(static=True)
+
+
+@eqx.filter_jit
+def _chunk(static, vals, fixed, start, stop, settings):
+    """One chunk of grid points: a batch of branches and the per-point quantities.
+    Cached across calls: a second sweep of the same kind does not recompile."""
+    problem, kind, engage_idx = static.problem, static.kind, static.engage_idx
+    rec_idx, start_fn = static.rec_idx, static.start_fn
+    model, param = problem.model, problem.param
+    rec = rec_idx
+    start_f, stop_f = start, stop
+    def one(v):
+        s0 = start_fn(model.parameters({**fixed, **v})) if start_fn else start_f
+        return continuation(problem, s0, stop_f, params={**fixed, **v},
+                            settings=settings)
+
+    B = jax.vmap(one)(vals)
+    ev = B.events
+    if kind == "level":
+        m_eng = (ev.kind == K_LEVEL) & (ev.level == engage_idx)
+    else:
+        m_eng = ev.kind == K_BOUNDARY
+    eng, _ = _first(m_eng, ev.param)
+    x_eng, _ = _first(m_eng, ev.x)
+    fn, _ = _first(ev.kind == K_TYPE, ev.param)
+    margins = {}
+    for cname, cfn in model.constraints.items():
+        def margin(v, x, e, cfn=cfn):
+            q = model.parameters({**fixed, **v})
+            q[param] = e
+            return cfn(x, q)
+
+        margins[f"margin_{cname}"] = jax.vmap(margin)(vals, x_eng, eng)
+    res = {
+        "eng": eng, "focus_node": fn, "n_steps": B.count, "status": B.status,
+        "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
+        **margins,
+    }
+    if rec:
+        xs, lams = [], []
+        for j in rec_idx:
+            m = (ev.kind == K_LEVEL) & (ev.level == j)
+            x, _ = _first(m, ev.x)
+            lam, _ = _first(m, ev.eigvals, jnp.nan * (1 + 1j))
+            xs.append(x)
+            lams.append(lam)
+        X = jnp.stack(xs, axis=1)  # (B, R, n)
+        LAM = jnp.stack(lams, axis=1)
+        nu, ty = jax.vmap(jax.vmap(classify))(LAM)
+        res.update(rec_x=X, rec_eig_re=jnp.real(LAM), rec_eig_im=jnp.imag(LAM),
+                   rec_n_unstable=nu, rec_type=ty)
+    return res
 
 
 _ = (math, ModelError)
