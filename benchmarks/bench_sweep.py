@@ -22,7 +22,7 @@ import numpy as np
 from scipy.optimize import fsolve
 
 import jaxpursuit as jp
-from jaxpursuit.sweep import sweep
+from jaxpursuit import sweep
 
 from ._util import machine
 

@@ -6,6 +6,8 @@ Public API:
   ``paper2d``, ``paper3d``, ``paper2d_rt``, ``paper3d_rt`` and :data:`MODELS`;
 - continuation: :func:`continuation`, :class:`ContinuationProblem`, :class:`Settings`,
   :class:`Branch`, :func:`find_equilibrium`;
+- sweeps: :func:`sweep` (grids over parameters, the reachable engagement set);
+- ensembles and time simulation: the :mod:`jaxpursuit.simulate` module;
 - stability: :func:`classify`, :data:`TYPES`; small linear algebra in :mod:`jaxpursuit.linalg`.
 """
 
@@ -13,6 +15,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from . import simulate  # noqa: E402  (ensembles and time simulation)
 from .branch import (  # noqa: E402
     EVENT_KINDS,
     STATUS,
@@ -40,6 +43,7 @@ from .models import (  # noqa: E402
     register,
 )
 from .stability import TYPES, classify  # noqa: E402
+from .sweeps import sweep  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -68,5 +72,7 @@ __all__ = [
     "paper3d_rt",
     "TYPES",
     "classify",
+    "sweep",
+    "simulate",
     "__version__",
 ]

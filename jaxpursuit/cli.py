@@ -185,7 +185,7 @@ def _load_extensions():
     import importlib
 
     mods = []
-    for name in ("jaxpursuit.simulate._cli", "jaxpursuit.sweep._cli", "jaxpursuit.report._cli"):
+    for name in ("jaxpursuit.simulate._cli", "jaxpursuit.sweeps._cli", "jaxpursuit.report._cli"):
         try:
             mods.append(importlib.import_module(name))
         except ModuleNotFoundError as e:

@@ -19,7 +19,7 @@ def reachable_heatmap(ds, path=None, x="a", y="omega", var=None, log=None, title
     and failed points visibly distinct.
 
     Arguments:
-        ds: a dataset from :func:`jaxpursuit.sweep.sweep` (other axes must be length 1).
+        ds: a dataset from :func:`jaxpursuit.sweep` (other axes must be length 1).
         path: write a PNG there.
         x, y: the grid axes on the horizontal and vertical axis.
         var: the variable (default ``{param}_min``).

@@ -13,7 +13,7 @@ import xarray as xr
 import jaxpursuit as jp
 from jaxpursuit.batch import GridError
 from jaxpursuit.cli import main
-from jaxpursuit.sweep import sweep
+from jaxpursuit import sweep
 
 A = np.geomspace(20.0, 2500.0, 11)
 W = np.geomspace(0.02, 2.5, 9)
@@ -109,7 +109,7 @@ def test_two_devices_same_dataset(tmp_path, ds):
     out = tmp_path / "two.nc"
     script.write_text(
         "import numpy as np, jax, jaxpursuit\n"
-        "from jaxpursuit.sweep import sweep\n"
+        "from jaxpursuit import sweep\n"
         "assert jax.device_count() == 2\n"
         f"sweep('paper3d', 'eta', 1e-5, 1.0, {{'a': np.geomspace(20.0, 2500.0, 11), "
         f"'omega': np.geomspace(0.02, 2.5, 9)}}, log=('a', 'omega'), record={REC!r}, "
