@@ -1,8 +1,21 @@
+"""Each script's --quick mode: runs and checks one number against a closed form/oracle."""
+
 import runpy
 import sys
 
+import pytest
 
-def test_paper_branches_quick(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["paper_branches.py", "--quick", "--out", str(tmp_path)])
-    runpy.run_path("scripts/paper_branches.py", run_name="__main__")
-    assert "engagement at eta = 0.650135524393" in capsys.readouterr().out
+SCRIPTS = {
+    "paper_branches": "engagement at eta = 0.650135524393",
+    "throttle_sweep": "closed form",
+    "design_tradeoff": "d ln eta_min/d ln Tm = -1.000000",
+    "capture_map": "oracle 148.9627 s",
+    "custom_model": "engagement at eta = 0.650135524393",
+}
+
+
+@pytest.mark.parametrize("name", list(SCRIPTS))
+def test_script_quick(name, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", [f"{name}.py", "--quick", "--out", str(tmp_path)])
+    runpy.run_path(f"scripts/{name}.py", run_name="__main__")
+    assert SCRIPTS[name] in capsys.readouterr().out
