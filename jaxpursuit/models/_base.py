@@ -213,7 +213,8 @@ class Model:
         return out
 
     def state_vector(self, x) -> jnp.ndarray:
-        """A state given as a sequence or a name -> value mapping, as a float64 vector."""
+        """A state given as a sequence or a name -> value mapping, as a float64 vector
+        (a mapping of arrays broadcasts to a batch of shape ``(..., n)``)."""
         if isinstance(x, Mapping):
             unknown = set(x) - set(self.states)
             if unknown:
@@ -224,7 +225,8 @@ class Model:
             missing = [s for s in self.states if s not in x]
             if missing:
                 raise ModelError(f"missing state value(s) {missing} for model {self.name!r}")
-            x = [x[s] for s in self.states]
+            x = jnp.stack(jnp.broadcast_arrays(*[jnp.asarray(x[s], dtype=jnp.float64)
+                                                 for s in self.states]), axis=-1)
         arr = jnp.asarray(x, dtype=jnp.float64)
         if arr.shape[-1:] != (self.n,):
             raise ModelError(

@@ -225,17 +225,7 @@ def _solve(cfg, axes, x0, p, sched, consts, t0, t1, save_ts, rtol, atol, root_to
 # ---- input handling ------------------------------------------------------------------------
 def _initial_states(model: Model, x0) -> np.ndarray:
     if isinstance(x0, Mapping):
-        unknown = set(x0) - set(model.states)
-        if unknown:
-            raise ModelError(
-                f"unknown state(s) {sorted(unknown)} for model {model.name!r}; "
-                f"its states are: {', '.join(model.states)}"
-            )
-        missing = [s for s in model.states if s not in x0]
-        if missing:
-            raise ModelError(f"missing initial value(s) for state(s) {missing} of {model.name!r}")
-        cols = np.broadcast_arrays(*[np.asarray(x0[s], dtype=float) for s in model.states])
-        x = np.stack(cols, axis=-1)
+        x = np.asarray(model.state_vector(x0))  # names checked, values broadcast
     else:
         x = np.asarray(x0, dtype=float)
     if x.ndim == 1:
