@@ -17,7 +17,6 @@ import json
 import resource
 import time
 
-import jax
 import numpy as np
 from scipy.optimize import fsolve
 

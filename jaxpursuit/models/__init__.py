@@ -38,3 +38,5 @@ def get_model(name: str | Model) -> Model:
         return MODELS[name]
     except KeyError:
         raise ModelError(f"unknown model {name!r}; available: {', '.join(MODELS)}") from None
+
+from . import aero, guidance, heading  # noqa: E402,F401  (registers aero3d, turnlimited, deviated, pronav)

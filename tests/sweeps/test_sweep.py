@@ -11,9 +11,9 @@ import pytest
 import xarray as xr
 
 import jaxpursuit as jp
+from jaxpursuit import sweep
 from jaxpursuit.batch import GridError
 from jaxpursuit.cli import main
-from jaxpursuit import sweep
 
 A = np.geomspace(20.0, 2500.0, 11)
 W = np.geomspace(0.02, 2.5, 9)

@@ -1,0 +1,406 @@
+"""Real aerodynamics for the paper's pursuer: drag polar, load factor, stall and structure.
+
+The aircraft of the paper's Table 1 is the F/A-18 model of Sinha & Ananthkrishnan's
+flight-dynamics text (in SI). The paper gives it a constant drag coefficient; here the drag
+follows the polar ``C_D = C_D0 + K (C_L - C_L0)^2`` with the lift coefficient of the turn
+the pursuer flies, ``C_L = n W / (q S)``. In the paper's variables (``psi = omega t``,
+``r = R/a``, ``k = V/(a omega)``) the groups are
+
+- ``G = a omega^2 / g`` (the target's centripetal acceleration in g),
+- ``P = rho (a omega)^2 S / (2 W)`` (dynamic pressure at ``V = a omega`` over wing loading),
+- ``T_hat = Tm / W`` (thrust to weight),
+
+and the speed equation is ``k' = (eta tau T_hat - D/W) / G`` with
+``D/W = sigma(k) [k^2 P C_D0 + K (n - k^2 P C_L0)^2 / (k^2 P)]``, ``sigma`` a smooth sign
+(drag opposes motion) and ``tau`` the thrust lapse. Pure pursuit turns at the line-of-sight
+rate, so ``n = sqrt(1 + (G k cos(phi) / r)^2)``.
+
+Model ``aero3d`` (registered here), parameter sets ``F18-SA`` (default), ``textbook`` and
+``paper`` (the paper's model exactly), the closed forms of the steady engagement and of the
+boundaries of the reachable set (:func:`steady_engagement`, :func:`thrust_boundary`,
+:func:`a_min`, :func:`omega_max`, :func:`stall_boundary`, :func:`structure_boundary`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ._base import Model, Param, positive
+from .paper import TABLE1
+
+__all__ = [
+    "UNLIMITED",
+    "AIRCRAFT",
+    "PARAMETER_SETS",
+    "groups",
+    "thrust_lapse",
+    "load_factor",
+    "lift_coefficient",
+    "drag_over_weight",
+    "speed_rate",
+    "aero3d",
+    "aero_constants",
+    "aircraft_values",
+    "steady_engagement",
+    "thrust_boundary",
+    "a_min",
+    "omega_max",
+    "stall_boundary",
+    "stall_a_min",
+    "structure_boundary",
+    "boundary_curves",
+]
+
+#: "No limit": parameter values must be finite, so an absent limit is this large number.
+UNLIMITED = 1e12
+
+#: The pursuer and target: Table 1 (mass, thrust, wing area, air, gravity) and the
+#: aerodynamics beyond the paper. Defaults are the ``F18-SA`` set on the circle
+#: ``(1000 m, 0.1 rad/s)``.
+AIRCRAFT = {
+    **{k: v for k, v in TABLE1.items() if k != "CD"},
+    # the paper's (100 m, 1 rad/s) is a 10.2 g turn no real polar can fly; the default
+    # circle has the same a*omega (so the same paper-drag eta_e) and a 1.43 g turn
+    "a": positive(1000.0, "m", "radius of the target's circle"),
+    "omega": positive(0.1, "rad/s", "angular speed of the target"),
+    "CD0": Param(0.138611, "-", "zero-lift (parasitic) drag coefficient", lower=0.0),
+    "K": Param(0.251544, "-", "induced-drag factor of the polar", lower=0.0),
+    "CL0": Param(0.714616, "-", "lift coefficient of minimum drag"),
+    "CLmax": positive(2.21525, "-", "maximum lift coefficient (stall)"),
+    "n_max": Param(7.5, "-", "structural load-factor limit", lower=1.0),
+    "TL1": Param(0.0, "-", "thrust lapse: tau = 1 + TL1 M + TL2 M^2 (M = V/a_sound)"),
+    "TL2": Param(0.0, "-", "thrust lapse, quadratic coefficient"),
+    "a_sound": positive(340.29, "m/s", "speed of sound (Mach number of the lapse)"),
+    "odd": Param(1.0, "-", "drag law: 1 opposes motion (smooth k|k|), 0 the paper's k^2",
+                 lower=0.0, upper=1.0),
+    "eps_k": positive(1e-6, "-", "smoothing width of the sign of k in the drag law"),
+}
+
+_LIMITS = {"TL1": 0.0, "TL2": 0.0, "odd": 1.0}
+#: The named aircraft (ORACLES.md, "Beyond the paper"); "paper" has no induced drag, no
+#: limits and the paper's even drag law, so it is the paper's Eq. 13 exactly.
+PARAMETER_SETS = {
+    "F18-SA": {"CD0": 0.138611, "K": 0.251544, "CL0": 0.714616, "CLmax": 2.21525,
+               "n_max": 7.5, **_LIMITS},
+    "textbook": {"CD0": 0.102259, "K": 0.113670, "CL0": 0.0, "CLmax": 2.21525, "n_max": 7.5,
+                 **_LIMITS},
+    "paper": {"CD0": 0.1423, "K": 0.0, "CL0": 0.0, "CLmax": UNLIMITED, "n_max": UNLIMITED,
+              "TL1": 0.0, "TL2": 0.0, "odd": 0.0},
+}
+
+_ETA = Param(0.5, "-", "throttle T/Tm (thrust along the heading; < 0: reverse thrust)")
+
+
+# --- the aircraft as functions of (k, n) -----------------------------------------------------
+def groups(p) -> dict:
+    """The nondimensional groups ``G = a w^2/g``, ``P = rho (a w)^2 S/(2W)``,
+    ``T_hat = Tm/W`` and the weight ``W = m g``."""
+    W = p["m"] * p["g"]
+    aw = p["a"] * p["omega"]
+    return {"G": aw * p["omega"] / p["g"], "P": p["rho"] * aw**2 * p["S"] / (2.0 * W),
+            "T_hat": p["Tm"] / W, "W": W}
+
+
+def thrust_lapse(k, p):
+    """``tau = 1 + TL1 M + TL2 M^2``, ``M = |V| / a_sound`` (exactly 1 without lapse)."""
+    M = p["a"] * p["omega"] * jnp.sqrt(k * k + p["eps_k"] ** 2) / p["a_sound"]
+    return 1.0 + p["TL1"] * M + p["TL2"] * M * M
+
+
+def load_factor(k, turn, p):
+    """``n = sqrt(1 + (G k turn)^2)`` for a turn at ``turn`` times the target's rate."""
+    G = p["a"] * p["omega"] ** 2 / p["g"]
+    return jnp.sqrt(1.0 + (G * k * turn) ** 2)
+
+
+def lift_coefficient(k, n, p):
+    """``C_L = n W / (q S) = n / (k^2 P)``."""
+    return n / (k * k * groups(p)["P"])
+
+
+def _smooth_sign(k, p):
+    # odd = 1: k / sqrt(k^2 + eps^2); odd = 0: 1 (the paper's drag, even in k)
+    s = k / jnp.sqrt(k * k + p["eps_k"] ** 2)
+    return p["odd"] * s + (1.0 - p["odd"])
+
+
+def drag_over_weight(k, n, p):
+    """``D/W = sigma(k) [k^2 P C_D0 + K (n - k^2 P C_L0)^2 / (k^2 P)]`` (signed: opposes
+    motion where ``odd = 1``). Exactly ``k^2 P C_D0`` when ``K = 0``."""
+    P = groups(p)["P"]
+    q = k * k * P  # q S / W
+    K = p["K"]
+    has_k = K > 0
+    induced = jnp.where(has_k, K * (n - q * p["CL0"]) ** 2 / jnp.where(has_k, q, 1.0), 0.0)
+    return _smooth_sign(k, p) * (q * p["CD0"] + induced)
+
+
+def speed_rate(k, n, p):
+    """``dk/dpsi = (eta tau T_hat - D/W) / G`` at load factor ``n``."""
+    g = groups(p)
+    return (p["eta"] * thrust_lapse(k, p) * g["T_hat"] - drag_over_weight(k, n, p)) / g["G"]
+
+
+def _first_root(h, lo=1e-8, hi=1.0, n_grid=97, n_bisect=64):
+    """The first root of ``h`` in ``[lo, hi]`` (traceable: fixed log grid, then bisection
+    of the first sign change). NaN when ``h`` keeps its sign on the grid."""
+    ks = jnp.geomspace(lo, hi, n_grid)
+    pos = h(ks) > 0
+    change = pos != pos[0]
+    i = jnp.maximum(jnp.argmax(change), 1)
+    a, b = ks[i - 1], ks[i]
+
+    def body(_, ab):
+        a, b = ab
+        m = 0.5 * (a + b)
+        same = (h(m) > 0) == pos[0]
+        return jnp.where(same, m, a), jnp.where(same, b, m)
+
+    a, b = lax.fori_loop(0, n_bisect, body, (a, b))
+    return jnp.where(jnp.any(change), 0.5 * (a + b), jnp.nan)
+
+
+def _steady_k(p):
+    """The slowest steady speed ratio at throttle ``eta`` (turn at the target's rate):
+    the back side of the drag curve where there is one. Continued downwards in ``eta`` it
+    reaches the engagement ``k = 1`` whenever ``eta_min <= eta``."""
+    return _first_root(lambda k: -speed_rate(k, load_factor(k, 1.0, p), p))
+
+
+def _eq3d(p):
+    k = _steady_k(p)
+    return jnp.stack([jnp.sqrt(1.0 - k * k), jnp.arcsin(k), k])
+
+
+def aero_constants(p) -> dict:
+    """Derived values: the groups, the paper's ``C1 = T_hat/G`` and ``C2 = P C_D0/G``, and
+    the steady engagement (``eta_min``, ``n_req``, ``CL_req``) from the closed form."""
+    g = groups(p)
+    n = load_factor(1.0, 1.0, p)
+    return {"G": g["G"], "P": g["P"], "T_hat": g["T_hat"], "C1": g["T_hat"] / g["G"],
+            "C2": g["P"] * p["CD0"] / g["G"], "n_req": n,
+            "CL_req": lift_coefficient(1.0, n, p),
+            "eta_min": drag_over_weight(1.0, n, p) / (thrust_lapse(1.0, p) * g["T_hat"])}
+
+
+# --- aero3d: pure pursuit with the drag polar ------------------------------------------------
+def _f(x, p):
+    r, phi, k = x[0], x[1], x[2]
+    turn = jnp.cos(phi) / r  # the line-of-sight rate over omega: pure pursuit turns at it
+    return jnp.stack([jnp.sin(phi) - k, turn - 1.0, speed_rate(k, load_factor(k, turn, p), p)])
+
+
+def _f_regular(x, p):
+    # the phi component times r; the turn rate elsewhere takes its value on the zero set of
+    # that component (cos(phi) = r: turn = 1, the target's own rate). Same zero set for
+    # r != 0, smooth across r = 0, where the pursuer flies the target's circle:
+    # n = sqrt(1 + G^2 k^2), at engagement n_req = sqrt(1 + (a w^2/g)^2).
+    r, phi, k = x[0], x[1], x[2]
+    return jnp.stack([jnp.sin(phi) - k, jnp.cos(phi) - r,
+                      speed_rate(k, load_factor(k, 1.0, p), p)])
+
+
+def _stall(x, p):
+    """``C_Lmax - C_L`` of the steady turn at speed ratio ``k`` (the turn of every
+    equilibrium and of the engagement point)."""
+    k = x[2]
+    return p["CLmax"] - lift_coefficient(k, load_factor(k, 1.0, p), p)
+
+
+def _structure(x, p):
+    """``n_max - n`` of the steady turn at speed ratio ``k``."""
+    return p["n_max"] - load_factor(x[2], 1.0, p)
+
+
+aero3d = Model(
+    "aero3d",
+    _f,
+    ("r", "phi", "k"),
+    {"eta": _ETA, **AIRCRAFT},
+    domain=lambda x, p: x[0],
+    f_regular=_f_regular,
+    equilibrium=_eq3d,
+    guess=(0.7, 0.7, 0.7),
+    state_units=("-", "rad", "-"),
+    time="psi",
+    description="pure pursuit with the drag polar CD0 + K (CL - CL0)^2 and the load factor "
+    "of the turn; sets F18-SA (default), textbook, paper (= paper3d)",
+    derived=aero_constants,
+    levels=("k=1",),
+    periodic={"phi": 2 * math.pi},
+    constraints={"stall": _stall, "structure": _structure},
+    parameter_sets=PARAMETER_SETS,
+)
+
+
+# --- closed forms (numpy, host side) ---------------------------------------------------------
+def aircraft_values(set_name: str = "F18-SA", **overrides) -> dict:
+    """The parameter values of a named set (plus overrides) as plain floats."""
+    p = {k: v.default for k, v in aero3d.params.items()}
+    p.update(PARAMETER_SETS[set_name])
+    p.update(overrides)
+    return {k: float(v) for k, v in p.items()}
+
+
+def _np_p(p):
+    return {k: np.asarray(v, dtype=float) for k, v in p.items()}
+
+
+def steady_engagement(a, omega, p: dict | None = None, set_name: str = "F18-SA") -> dict:
+    """The steady engagement on the target's circle (ORACLES.md): ``V = a w``,
+    ``n_req = sqrt(1 + (a w^2/g)^2)``, ``CL_req = n_req W / (q S)``,
+    ``T_req = q S C_D0 + K (n_req W - q S C_L0)^2 / (q S)``, ``eta_min = T_req / (tau Tm)``.
+
+    Arguments:
+        a, omega: the target's circle (arrays broadcast).
+        p: parameter values (default: the set ``set_name``).
+
+    Returns:
+        dict of arrays: ``eta_min``, ``n_req``, ``CL_req``, ``T_req``, ``V``, ``q``.
+    """
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    a, omega = np.asarray(a, float), np.asarray(omega, float)
+    W = p["m"] * p["g"]
+    V = a * omega
+    q = 0.5 * p["rho"] * V**2
+    n = np.sqrt(1.0 + (a * omega**2 / p["g"]) ** 2)
+    qS = q * p["S"]
+    T = qS * p["CD0"] + p["K"] * (n * W - qS * p["CL0"]) ** 2 / qS
+    M = V / p["a_sound"]
+    tau = 1.0 + p["TL1"] * M + p["TL2"] * M**2
+    return {"eta_min": T / (tau * p["Tm"]), "n_req": n, "CL_req": n * W / qS, "T_req": T,
+            "V": V, "q": q}
+
+
+def _symmetric(p):
+    if float(p["CL0"]) != 0.0 or float(p["TL1"]) != 0.0 or float(p["TL2"]) != 0.0:
+        raise ValueError("this closed form is for a symmetric polar (CL0 = 0) and constant "
+                         "thrust (TL1 = TL2 = 0); use the numeric boundary_curves()")
+
+
+def thrust_boundary(a, p: dict | None = None, set_name: str = "textbook", available=1.0):
+    """The sustained-turn thrust limit at fixed ``a``: the roots ``omega_lo <= omega_hi``
+    of ``[rho a^2 S C_D0/2 + 2 K m^2/(rho S)] x^2 - eta Tm x + 2 K m^2 g^2/(rho a^2 S) = 0``
+    (``x = omega^2``; symmetric polar, constant thrust). NaN where ``a < a_min``.
+
+    Returns:
+        ``(omega_lo, omega_hi)`` arrays.
+    """
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    _symmetric(p)
+    a = np.asarray(a, float)
+    m, rho, S, g = p["m"], p["rho"], p["S"], p["g"]
+    A = 0.5 * rho * a**2 * S * p["CD0"] + 2.0 * p["K"] * m**2 / (rho * S)
+    B = -available * p["Tm"]
+    C = 2.0 * p["K"] * m**2 * g**2 / (rho * a**2 * S)
+    disc = B * B - 4.0 * A * C
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    x_hi = (-B + sq) / (2.0 * A)
+    x_lo = (2.0 * C) / (-B + sq)  # the small root without cancellation
+    return np.sqrt(x_lo), np.sqrt(x_hi)
+
+
+def a_min(p: dict | None = None, set_name: str = "textbook", available=1.0) -> float:
+    """The smallest sustainable radius ``4 K (W/S) / (rho g sqrt(T_hat^2 - 4 K C_D0))``."""
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    _symmetric(p)
+    W = p["m"] * p["g"]
+    T_hat = available * p["Tm"] / W
+    return float(4.0 * p["K"] * (W / p["S"])
+                 / (p["rho"] * p["g"] * np.sqrt(T_hat**2 - 4.0 * p["K"] * p["CD0"])))
+
+
+def omega_max(p: dict | None = None, set_name: str = "textbook", available=1.0) -> float:
+    """The largest sustained turn rate ``g sqrt((rho/(W/S)) (T_hat/(2K) - sqrt(C_D0/K)))``."""
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    _symmetric(p)
+    W = p["m"] * p["g"]
+    T_hat = available * p["Tm"] / W
+    return float(p["g"] * np.sqrt(p["rho"] / (W / p["S"])
+                                  * (T_hat / (2.0 * p["K"]) - np.sqrt(p["CD0"] / p["K"]))))
+
+
+def stall_a_min(p: dict | None = None, set_name: str = "F18-SA") -> float:
+    """The stall curve exists for ``a > 2 (W/S) / (rho g C_Lmax)`` (below it no turn rate
+    lifts the weight at ``V = a w`` within ``C_Lmax``)."""
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    return float(2.0 * p["m"] * p["g"] / p["S"] / (p["rho"] * p["g"] * p["CLmax"]))
+
+
+def stall_boundary(a, p: dict | None = None, set_name: str = "F18-SA"):
+    """The stall limit ``omega_stall(a)``: the steady turn needs ``C_L <= C_Lmax`` iff
+    ``omega >= [(rho a^2 S C_Lmax/(2W))^2 - a^2/g^2]^(-1/4)`` (independent of the polar);
+    NaN for ``a <= 2 (W/S)/(rho g C_Lmax)``."""
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    a = np.asarray(a, float)
+    W = p["m"] * p["g"]
+    beta = p["rho"] * a**2 * p["S"] * p["CLmax"] / (2.0 * W)
+    d = beta**2 - a**2 / p["g"] ** 2
+    return np.where(d > 0, np.abs(d) ** -0.25, np.nan)
+
+
+def structure_boundary(a, p: dict | None = None, set_name: str = "F18-SA"):
+    """The structural limit ``omega <= sqrt(g sqrt(n_max^2 - 1) / a)``."""
+    p = _np_p(aircraft_values(set_name) if p is None else p)
+    a = np.asarray(a, float)
+    return np.sqrt(p["g"] * np.sqrt(p["n_max"] ** 2 - 1.0) / a)
+
+
+def _thrust_roots_numeric(a, p, available, w_lo=1e-4, w_hi=1e2, n=400):
+    """``omega_lo, omega_hi`` with ``eta_min(a, omega) = available`` for any polar/lapse:
+    a scan of the closed-form ``eta_min`` in ``omega`` and bisection of each crossing."""
+    ws = np.geomspace(w_lo, w_hi, n)
+    lo = np.full(np.shape(a), np.nan)
+    hi = np.full(np.shape(a), np.nan)
+    for i, ai in enumerate(np.atleast_1d(a)):
+        e = steady_engagement(ai, ws, p)["eta_min"] - available
+        s = np.nonzero(np.diff(np.sign(e)) != 0)[0]
+        roots = []
+        for j in s:
+            x0, x1 = ws[j], ws[j + 1]
+            for _ in range(100):
+                xm = math.sqrt(x0 * x1)
+                em = steady_engagement(ai, xm, p)["eta_min"] - available
+                if (em > 0) == (e[j] > 0):
+                    x0 = xm
+                else:
+                    x1 = xm
+            roots.append(math.sqrt(x0 * x1))
+        if len(roots) >= 2:
+            lo.flat[i], hi.flat[i] = roots[0], roots[-1]
+    return lo, hi
+
+
+def boundary_curves(a, set_name: str = "F18-SA", p: dict | None = None, available=1.0):
+    """The boundaries of the reachable set over ``a`` for drawing: ``(a, omega, label)``
+    triples for the thrust limit (lower and upper branch), stall and structure.
+
+    The thrust limit uses the quadratic closed form for a symmetric polar with constant
+    thrust, else a bisection of the closed-form ``eta_min`` (``CL0 != 0`` or lapse).
+    """
+    p = aircraft_values(set_name) if p is None else dict(p)
+    a = np.asarray(a, float)
+    try:
+        lo, hi = thrust_boundary(a, p, available=available)
+    except ValueError:
+        lo, hi = _thrust_roots_numeric(a, _np_p(p), available)
+    curves = [(a, lo, "thrust (eta_min = 1), slow side"),
+              (a, hi, "thrust (eta_min = 1), fast side")]
+    if p["CLmax"] < UNLIMITED:
+        curves.append((a, stall_boundary(a, p), "stall (C_L = C_Lmax)"))
+    if p["n_max"] < UNLIMITED:
+        curves.append((a, structure_boundary(a, p), f"structure (n = {p['n_max']:g})"))
+    return curves
+
+
+def _register():
+    from . import register
+
+    register(aero3d)
+
+
+_register()
