@@ -197,8 +197,28 @@ def _load_extensions():
 _EXTENSIONS = _load_extensions()
 
 
+def _compilation_cache() -> None:
+    """Keep compiled kernels on disk between runs (the first run of each kind compiles;
+    later runs load it). ``JAXPURSUIT_CACHE=off`` disables, ``JAXPURSUIT_CACHE=DIR`` moves it."""
+    import os
+
+    import jax
+
+    where = os.environ.get("JAXPURSUIT_CACHE",
+                           os.path.join(os.path.expanduser("~"), ".cache", "jaxpursuit", "xla"))
+    if where.lower() in ("off", "0", "none", ""):
+        return
+    try:
+        jax.config.update("jax_compilation_cache_dir", where)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    except Exception:  # an older jax without the persistent cache: compile every time
+        pass
+
+
 def main(argv=None) -> int:
     from .models import ModelError
+
+    _compilation_cache()
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -1,11 +1,15 @@
 """Shared fixtures: branches computed once per session (each distinct problem compiles once)."""
 
 import math
+import os
 
 import numpy as np
 import pytest
 
 import jaxpursuit as jp
+
+# tests are hermetic: no persistent compilation cache from the command line's main()
+os.environ.setdefault("JAXPURSUIT_CACHE", "off")
 
 SQ5 = math.sqrt(5.0)
 # ORACLES.md, 3-D model with Table 1

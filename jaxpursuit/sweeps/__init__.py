@@ -76,7 +76,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         resume: continue a killed run from its checkpoints.
         progress: a line per chunk on stderr (or a callable, see
             :func:`jaxpursuit.batch.run_chunked`).
-        settings: continuation :class:`Settings`.
+        settings: continuation :class:`Settings` (default: `max_steps=96`, enough event
+            slots for the levels and recorded values).
 
     Returns:
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
@@ -111,7 +112,9 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     rec_idx = [len(levels) + j for j in range(len(rec))]
     levels += [f"{param}={v!r}" for v in rec]
     problem = ContinuationProblem(model, param, levels, through_singular)
-    settings = settings or Settings(max_steps=192, max_events=4 + len(rec) + len(levels))
+    # a sweep needs no diagram-sized buffers: memory traffic of the point buffers is a large
+    # share of the cost (a lane that needs more is flagged max_steps, never silently cut)
+    settings = settings or Settings(max_steps=96, max_events=4 + len(rec) + len(levels))
     settings.check()
     n = model.n
     start_fn = start if callable(start) else None
