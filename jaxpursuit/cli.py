@@ -176,25 +176,18 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--plot", help="bifurcation diagram PNG")
     c.set_defaults(func=cmd_continue)
 
-    for mod in _EXTENSIONS:
+    for mod in _subcommands():
         mod.register(sub)
     return p
 
 
-def _load_extensions():
-    import importlib
+def _subcommands():
+    """The subcommands defined beside their packages (each module has ``register``)."""
+    from .report import _cli as report_cli
+    from .simulate import _cli as simulate_cli
+    from .sweeps import _cli as sweeps_cli
 
-    mods = []
-    for name in ("jaxpursuit.simulate._cli", "jaxpursuit.sweeps._cli", "jaxpursuit.report._cli"):
-        try:
-            mods.append(importlib.import_module(name))
-        except ModuleNotFoundError as e:
-            if e.name is None or not name.startswith(e.name):
-                raise
-    return mods
-
-
-_EXTENSIONS = _load_extensions()
+    return (simulate_cli, sweeps_cli, report_cli)
 
 
 def _compilation_cache() -> None:
