@@ -47,7 +47,7 @@ __all__ = ["ContinuationProblem", "run_batch"]
 
 RUNNING = -1
 # columns of the per-point test vector
-C_FOLD, C_BP, C_HOPF, C_STAB, C_TYPE, C_DOM, C_END, C_CRIT, C_LEV = range(9)
+C_FOLD, C_BP, C_HOPF, C_TYPE, C_DOM, C_CRIT, C_LEV = range(7)
 # event kind codes (see EVENT_KINDS)
 K_FOLD, K_HOPF, K_BP, K_STAB, K_TYPE, K_LEVEL, K_BOUNDARY = 1, 2, 3, 4, 5, 6, 7
 
@@ -98,13 +98,11 @@ def _constraint_level(model, name):
 class _Ctx:
     """The functions of one branch computation (closed over the parameters)."""
 
-    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, edge=0.0,
-                 pair_ref=None):
+    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, pair_ref=None):
         self.prob, self.p, self.s = prob, p, settings
         m = prob.model
         self.n = m.n
         self.field = m.f_regular if prob.through_singular else m.f
-        self.edge = edge
         # n = 3: refine the focus/node change on the discriminant of the quadratic factor
         # left after deflating the real eigenvalue nearest pair_ref (the full discriminant
         # also touches zero where two real eigenvalues cross, which would attract the
@@ -186,8 +184,8 @@ class _Ctx:
         ]
         disc = discriminant(J, lam)
         tests = jnp.stack(
-            [t[self.n], bp, hopf_test(J, lam), nu.astype(jnp.float64), disc,
-             dom, u[self.n] - self.edge, crit]
+            [t[self.n], bp, hopf_test(J, lam), disc,
+             dom, crit]
             + [jnp.asarray(g, jnp.float64) for g in levs]
             + [jnp.asarray(g, jnp.float64) for g in dlevs]
         )
@@ -210,10 +208,10 @@ def _null_vector(A):
     return v / jnp.sqrt(jnp.sum(v * v))
 
 
-def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=None,
-            f_lo=None, test_fn=None):
-    """Illinois (secant/bisection) iteration on ``tests[col] - shift`` along the branch
-    between ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected.
+def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None):
+    """Illinois (secant/bisection) iteration on ``test_fn(u)`` along the branch between
+    ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected onto the branch.
+    ``f_hi`` replaces the test at ``u1`` (for an exit point that is not on the branch).
 
     Returns ``(u, t, converged, iterations, test value)``.
     """
@@ -221,15 +219,8 @@ def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=N
     s1 = jnp.dot(t0, u1 - u0)
     s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
 
-    def test_at(v):
-        if test_fn is not None:  # a test of the point alone: no tangent, no eigenvalues
-            return test_fn(v) - shift, None
-        t, A, bp = ctx.tangent(v, t0, regular)
-        _, _, _, tv = ctx.point(v, t, A, bp)
-        return tv[col] - shift, t
-
-    f_lo0 = test_at(u0)[0] if f_lo is None else f_lo
-    f_hi0 = test_at(u1)[0] if f_hi is None else f_hi
+    f_lo0 = test_fn(u0)
+    f_hi0 = test_fn(u1) if f_hi is None else f_hi
     tol = ctx.s.refine_tol * (1.0 + jnp.abs(s1))
 
     def cond(c):
@@ -245,7 +236,7 @@ def _refine(ctx, u0, t0, u1, col, shift, bisect, max_iter, regular=False, f_hi=N
         s = jnp.where(bisect | ~ok, mid, s_sec)
         guess = u0 + (s / s1) * (u1 - u0)
         v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
-        fv, _ = test_at(v)
+        fv = test_fn(v)
         lo_side = (fv < 0) == (f_lo < 0)
         # Illinois: halve the retained end's value when the same end moves twice
         f_hi_new = jnp.where(lo_side, jnp.where(side < 0, 0.5 * f_hi, f_hi), fv)
@@ -390,9 +381,6 @@ def _finish(prob, st, c, buf, p):
     edge = jnp.where(c["u_exit"][n] > hi, hi, lo)
     regular = model.f_regular is not None and not prob.through_singular
     target = 0.0 if regular else st.boundary
-    ctx_e = _Ctx(prob, p, st, edge=edge)
-    col_e = jnp.where(is_end, C_END, C_DOM)
-    shift_e = jnp.where(is_end, 0.0, target)
     f_exit = jnp.where(is_end, c["u_exit"][n] - edge, ctx.domain(c["u_exit"]) - target)
     need = is_end | is_bnd
     # the boundary point is found on f_regular where the model has one (domain = 0 is a
@@ -400,16 +388,14 @@ def _finish(prob, st, c, buf, p):
     use_reg = is_bnd if regular else False
 
     def end_test(v):
-        return jnp.where(is_end, v[n] - edge, ctx.domain(v))
+        return jnp.where(is_end, v[n] - edge, ctx.domain(v) - target)
 
     u_f, t_f, conv_f, it_f, _ = _refine(
-        ctx_e, u_last, t_last, c["u_exit"], col_e, shift_e, False,
-        jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit, test_fn=end_test,
+        ctx, u_last, t_last, c["u_exit"], end_test, False,
+        jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit,
     )
     _, A_f, bp_f = ctx.tangent(u_f, t_f)  # the original field: undefined on r = 0
-    lam_f, nu_f, ty_f, tv_f = ctx_e.point(u_f, t_f, A_f, bp_f)
-    # at the refined end the end/domain columns are exactly on their level
-    tv_f = tv_f.at[C_END].set(jnp.where(is_end, 0.0, tv_f[C_END]))
+    lam_f, nu_f, ty_f, tv_f = ctx.point(u_f, t_f, A_f, bp_f)
     # the singular end point is not a regular point of the field: no fold/BP tests there
     for col in (C_FOLD, C_BP):
         tv_f = tv_f.at[col].set(jnp.where(is_bnd, jnp.nan, tv_f[col]))
@@ -574,8 +560,8 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
                 ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
                 ctx_k = _Ctx(prob, ctx.p, st, pair_ref=ref)
             v, t, conv, it, _ = _refine(
-                ctx_k, u0, t0, u1, 0, 0.0, is_type and model.n > 3, st.refine_iters,
-                test_fn=lambda w: tst(ctx_k, w, t0))
+                ctx_k, u0, t0, u1, lambda w: tst(ctx_k, w, t0), is_type and model.n > 3,
+                st.refine_iters)
             _, A = value_and_jacobian(ctx.F, v)
             lam = eigvals(ctx.jac_orig(v, A))
             lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)

@@ -146,8 +146,9 @@ def product_grid(axes: Mapping) -> tuple[dict, tuple[int, ...]]:
         ``(columns, shape)``: name -> flat array of length ``prod(shape)`` (first axis
         slowest), and the grid shape.
     """
+    from ..batch import Grid
+
     if not axes:
         raise ModelError("empty grid: no axes given")
-    vals = {k: axis_values(k, v) for k, v in axes.items()}
-    mesh = np.meshgrid(*vals.values(), indexing="ij")
-    return {k: m.ravel() for k, m in zip(vals, mesh)}, tuple(len(v) for v in vals.values())
+    grid = Grid({k: axis_values(k, v) for k, v in axes.items()})  # the one grid mechanism
+    return grid.points(), grid.shape
