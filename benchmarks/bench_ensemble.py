@@ -6,11 +6,14 @@ loop (on a subset, extrapolated) and, when installed, a compiled per-trajectory 
 Cases (as in issue 4): the 2-D model at k = 0.5 / 0.95 to psi = 50, the 3-D model at
 eta = 0.6 / 0.7 to psi = 300, all with the capture event, rtol 1e-8, 200 save points.
 Before any ratio is printed, final states of a subset are checked against solve_ivp; a
-disagreement prints FAIL and the script exits with status 1.
+disagreement prints FAIL and the script exits with status 2. numbalsoda does not build on
+the development machine: its ImportError is reported as "not installable here".
 
-    python benchmarks/bench_ensemble.py --quick          # small, about a minute
-    python benchmarks/bench_ensemble.py                  # N = 1e3, 1e4 (minutes)
-    python benchmarks/bench_ensemble.py --sizes 1000 10000 100000 --workers 2
+    python -m benchmarks.bench_ensemble --quick          # small, seconds
+    python -m benchmarks.bench_ensemble                  # N = 1e3, 1e4 (minutes)
+    python -m benchmarks.bench_ensemble --sizes 1000 10000 100000 --workers 2
+
+(``python -m benchmarks`` runs it as part of the suite.)
 """
 
 from __future__ import annotations
@@ -127,14 +130,32 @@ def wrap_angles(d, model):
     return d
 
 
+def numbalsoda_note():
+    """None when numbalsoda imports, else why not (it does not build on this machine)."""
+    try:
+        import numbalsoda  # noqa: F401
+    except ImportError as e:
+        return f"numbalsoda not installable here ({type(e).__name__}: {e}); baseline skipped"
+    try:
+        import numba  # noqa: F401
+    except ImportError as e:
+        return f"numbalsoda not installable here ({type(e).__name__}: {e}); baseline skipped"
+    return None
+
+
 def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, agree_tol):
+    """Rows (one per ensemble size) of one case; raises Disagreement when the final states
+    disagree with solve_ivp (or numbalsoda) before any ratio is reported."""
     import jax
+
+    from ._util import Disagreement
 
     ts = np.linspace(0.0, case["t1"], n_save)
     print(f"\n== {name}: {case['model']} {case['params']}, to {case['t1']:g}, rtol {rtol:g}, "
           f"{n_save} save points, capture at r = {case['r_capture']:g}, solver {solver}, "
           f"workers {workers}")
-    ok = True
+    rows = []
+    nb_note = numbalsoda_note()
     for N in sizes:
         x0 = sim.random_states(case["model"], case["ranges"], N, seed=0)
         kw = dict(params=case["params"], t1=case["t1"], save_ts=ts, r_capture=case["r_capture"],
@@ -161,28 +182,65 @@ def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, a
         err = float(np.max(diff)) if len(diff) else 0.0
         same = bool(np.all(cap_sp == cap_jx))
         if not same or not err < agree_tol:
-            print(f"  FAIL: final states disagree with solve_ivp on {len(idx)} lanes: max "
-                  f"|diff| {err:.2e} (tolerance {agree_tol:g}), same capture status {same}")
-            ok = False
-            continue
+            raise Disagreement(f"ensemble {name}, N = {N}: final states disagree with "
+                               f"solve_ivp on {len(idx)} lanes: max |diff| {err:.2e} "
+                               f"(tolerance {agree_tol:g}), same capture status {same}")
         print(f"  agrees with solve_ivp DOP853 on {len(idx)} lanes (max |diff| {err:.1e}); "
               f"solve_ivp {t_sp * 1e6:9.0f} us/traj -> jax is {t_sp / per:7.1f}x faster")
-        nb_res = run_numbalsoda(case, x0, ts, rtol, atol)
-        if nb_res is None:
+        row = {"case": name, "model": case["model"], "params": case["params"], "N": N,
+               "first_s": first, "compile_s": max(first - run, 0.0), "run_s": run,
+               "us_per_traj": per * 1e6, "traj_per_s": N / run,
+               "steps_mean": float(steps.mean()), "steps_max": int(steps.max()),
+               "lane_efficiency": float(e.lane_efficiency()), "counts": e.counts(),
+               "scipy_us_per_traj": t_sp * 1e6, "scipy_subset": len(idx),
+               "scipy_max_abs_diff": err, "ratio_vs_scipy": t_sp / per,
+               "numbalsoda": nb_note}
+        rows.append(row)
+        if nb_note is not None:
             if N == sizes[0]:
-                print("  numbalsoda not installed: compiled baseline skipped")
+                print(f"  {nb_note}")
             continue
-        t_nb, fin_nb = nb_res
+        t_nb, fin_nb = run_numbalsoda(case, x0, ts, rtol, atol)
         free = np.asarray(e.status) == sim.STATUS.index("finished")
         d_nb = np.abs(wrap_angles(np.asarray(e.x_final)[free] - fin_nb[free], case["model"]))
         err_nb = float(np.max(d_nb)) if d_nb.size else 0.0
         if not err_nb < agree_tol:
-            print(f"  FAIL: numbalsoda disagrees (max |diff| {err_nb:.2e}); ratio not shown")
-            ok = False
-            continue
+            raise Disagreement(f"ensemble {name}, N = {N}: numbalsoda disagrees "
+                               f"(max |diff| {err_nb:.2e})")
         print(f"  numbalsoda {t_nb * 1e6:8.1f} us/traj (agrees, {free.sum()} uncaptured lanes) "
               f"-> jax / numbalsoda time ratio {per / t_nb:5.2f}")
-    return ok
+        row.update(numbalsoda_us_per_traj=t_nb * 1e6, ratio_vs_numbalsoda=t_nb / per,
+                   numbalsoda_max_abs_diff=err_nb)
+    return rows
+
+
+def run(quick=False, full=False, rtol=1e-8, atol=1e-10, n_save=200, solver="tsit5",
+        workers=1, agree=1e-5):
+    """The suite's ensemble benchmark: quick N = 1000 on two cases; default N = 1e3, 1e4
+    on all four; full adds N = 1e5 on the two main cases."""
+    main_cases = ["2d-k0.5", "3d-eta0.7"]
+    plan = ([(c, [1000]) for c in main_cases] if quick else
+            [(c, [1000, 10000, 100000] if (full and c in main_cases) else [1000, 10000])
+             for c in CASES])
+    subset = 8 if quick else 50
+    rows = []
+    for name, sizes in plan:
+        rows += bench_case(name, CASES[name], sizes, subset, rtol, atol, n_save, solver,
+                           workers, agree)
+    return {"rows": rows, "numbalsoda": numbalsoda_note() or "installed",
+            "settings": {"rtol": rtol, "atol": atol, "n_save": n_save, "solver": solver,
+                         "workers": workers, "agree_abs": agree}}
+
+
+def show(res):
+    print(f"{'ensemble':<12}{'N':>8}{'us/traj':>10}{'traj/s':>10}{'compile [s]':>12}"
+          f"{'solve_ivp us':>14}{'x solve_ivp':>12}{'max |diff|':>11}{'lanes':>7}")
+    for r in res["rows"]:
+        print(f"{r['case']:<12}{r['N']:>8}{r['us_per_traj']:>10.1f}{r['traj_per_s']:>10.0f}"
+              f"{r['compile_s']:>12.1f}{r['scipy_us_per_traj']:>14.0f}"
+              f"{r['ratio_vs_scipy']:>12.1f}{r['scipy_max_abs_diff']:>11.1e}"
+              f"{r['lane_efficiency']:>7.2f}")
+    print(f"numbalsoda: {res['numbalsoda']}")
 
 
 def main(argv=None) -> int:
@@ -205,11 +263,10 @@ def main(argv=None) -> int:
     cases = args.cases or (["2d-k0.5", "3d-eta0.7"] if args.quick else list(CASES))
     subset = args.subset or (8 if args.quick else 50)
     print(f"jaxpursuit ensemble benchmark; cpu count {os.cpu_count()}")
-    ok = True
     for name in cases:
-        ok &= bench_case(name, CASES[name], sizes, subset, args.rtol, args.atol, args.n_save,
-                         args.solver, args.workers, args.agree)
-    return 0 if ok else 1
+        bench_case(name, CASES[name], sizes, subset, args.rtol, args.atol, args.n_save,
+                   args.solver, args.workers, args.agree)
+    return 0
 
 
 if __name__ == "__main__":
