@@ -5,6 +5,12 @@ lanes (a dict of 1-D arrays of equal length) is run over all lanes of a grid, ch
 chunk, each chunk padded to the same size (one compilation), sharded over the available
 devices, and written to a checkpoint directory as soon as it is done, so a killed run
 resumes where it stopped.
+
+Several processes (``jax.distributed``, see :mod:`jaxpursuit.batch._distributed` and
+:mod:`jaxpursuit.batch.launch`) share one run: each takes groups of chunks from the
+coordinator's counter, computes them with the single-process program on its local devices
+and writes them into the shared store; after a barrier process 0 gathers the chunks from
+the store. No array crosses a process, so the result is the single-process one bit for bit.
 """
 
 from __future__ import annotations
@@ -22,7 +28,15 @@ from collections.abc import Callable, Mapping
 import jax
 import numpy as np
 
-__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "GridError"]
+from . import _distributed as _dist
+from ._distributed import IncompleteRun, init_from_env, is_main_process
+
+__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "GridError", "IncompleteRun",
+           "init_from_env", "is_main_process", "missing_chunks"]
+
+# join the cluster named by JAXPURSUIT_COORDINATOR/... (or JAXPURSUIT_DISTRIBUTED=auto) now,
+# before anything computes: a user's script then runs unchanged on several processes
+init_from_env()
 
 
 class GridError(ValueError):
@@ -123,6 +137,26 @@ class ChunkStore:
     def __init__(self, path, meta: dict, resume: bool):
         self.path = pathlib.Path(path)
         self.meta = json.loads(json.dumps(meta, sort_keys=True, default=str))
+        if _dist.process_count() == 1:
+            self._open(resume)
+            return
+        # several processes: process 0 checks or creates the directory, the others follow
+        # its verdict (the store is on a file system all of them see)
+        key = _dist.next_key("store")
+        if _dist.process_index() == 0:
+            try:
+                self._open(resume)
+            except Exception as e:
+                _dist.publish(key, f"{e}")
+                raise
+            _dist.publish(key, "")
+        else:
+            err = _dist.wait_for(key)
+            if err:
+                raise GridError(err)
+            self._open(resume=True)
+
+    def _open(self, resume: bool) -> None:
         mfile = self.path / "meta.json"
         if self.path.exists() and any(self.path.iterdir()):
             if not resume:
@@ -136,6 +170,12 @@ class ChunkStore:
         else:
             self.path.mkdir(parents=True, exist_ok=True)
             self._atomic_write(mfile, json.dumps(self.meta, sort_keys=True).encode())
+
+    def write_plan(self, n_chunks: int, n_lanes: int) -> None:
+        """``plan.json``: how many chunks the run has (so a launcher can name the missing
+        ones); not part of ``meta`` and the same for any number of processes or devices."""
+        self._atomic_write(self.path / "plan.json",
+                           json.dumps({"n_chunks": n_chunks, "n_lanes": n_lanes}).encode())
 
     def _file(self, i: int) -> pathlib.Path:
         return self.path / f"chunk_{i:06d}.npz"
@@ -159,30 +199,66 @@ class ChunkStore:
             fh.write(blob)
         os.replace(tmp, path)
 
+    def missing(self, n_chunks: int) -> list[int]:
+        return [i for i in range(n_chunks) if not self.has(i)]
+
     def remove(self) -> None:
         for f in self.path.iterdir():
             f.unlink()
         self.path.rmdir()
 
 
+def missing_chunks(path) -> list[int] | None:
+    """The chunks a checkpoint directory still lacks (``None`` if it has no plan yet)."""
+    path = pathlib.Path(path)
+    try:
+        n = json.loads((path / "plan.json").read_text())["n_chunks"]
+    except (OSError, ValueError, KeyError):
+        return None
+    return [i for i in range(n) if not (path / f"chunk_{i:06d}.npz").exists()]
+
+
 def _sharding():
-    devs = jax.devices()
+    # this process's devices only: chunks never span processes
+    devs = jax.local_devices()
     if len(devs) == 1:
         return None, 1
     mesh = jax.sharding.Mesh(np.array(devs), ("lanes",))
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("lanes")), len(devs)
 
 
+def _ranges(ids: list[int]) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3, 7"``."""
+    out, j = [], 0
+    while j < len(ids):
+        k = j
+        while k + 1 < len(ids) and ids[k + 1] == ids[k] + 1:
+            k += 1
+        out.append(f"{ids[j]}" if k == j else f"{ids[j]}-{ids[k]}")
+        j = k + 1
+    return ", ".join(out)
+
+
 def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
                 store: ChunkStore | None = None, progress: bool | Callable = True,
-                label: str = "sweep", jit: bool = True) -> dict[str, np.ndarray]:
+                label: str = "sweep", jit: bool = True) -> dict[str, np.ndarray] | None:
     """Run ``fn`` over all lanes of ``inputs`` in chunks of ``chunk`` lanes.
 
     The lanes are cut into chunks of ``chunk`` lanes (the last padded with copies of its
-    last lane, so every call has one shape). With ``D`` devices, ``D`` chunks run at once,
-    one per device (``jax.sharding``): each device computes exactly the chunk a single
-    device would, so results do not depend on the device count, and checkpoints are per
-    chunk, so a run may resume on another number of devices.
+    last lane, so every call has one shape). With ``D`` local devices, ``D`` chunks run at
+    once, one per device (``jax.sharding``): each device computes exactly the chunk a
+    single device would, so results do not depend on the device count, and checkpoints are
+    per chunk, so a run may resume on another number of devices or processes.
+
+    Several processes (``jax.distributed`` initialized, see
+    :mod:`jaxpursuit.batch._distributed`): every process calls this with the same
+    arguments; groups of ``D`` chunks are handed out by the coordinator's atomic counter,
+    each process computes its groups on its own devices and saves them into ``store``
+    (required, on a file system all processes see); then all meet at a barrier, process 0
+    loads every chunk and returns the result, the other processes return ``None``. A
+    process that dies loses only its group in flight: the others stop (JAX's heartbeat, or
+    the barrier timeout) with :class:`IncompleteRun`, and a resumed run on any number of
+    processes computes only the missing chunks.
 
     Arguments:
         fn: ``fn(dict of (chunk,) arrays) -> dict of (chunk, ...) arrays``; it must treat
@@ -191,12 +267,14 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         chunk: lanes per chunk (memory bound).
         store: a :class:`ChunkStore` to checkpoint into and resume from.
         progress: print a line per group of chunks to stderr, or a callable
-            ``(i, n, done, total, seconds)`` (it may raise to stop the run).
+            ``(i, n, done, total, seconds)`` (it may raise to stop the run); with several
+            processes each reports its own groups (``i`` counts them, ``done`` is the
+            lanes this process has taken, ``n`` and ``total`` are the whole run's).
         label: the prefix of the progress lines.
         jit: compile ``fn`` (``False`` for a function that compiles its own kernels).
 
     Returns:
-        name -> array over all lanes, in input order.
+        name -> array over all lanes, in input order (``None`` on processes other than 0).
     """
     names = list(inputs)
     N = len(next(iter(inputs.values())))
@@ -204,42 +282,81 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         raise GridError(f"--chunk must be at least 1, got {chunk}")
     if N == 0:
         raise GridError("the grid has no points")
+    nproc, rank = _dist.process_count(), _dist.process_index()
+    if nproc > 1 and store is None:
+        raise GridError(f"a run on {nproc} processes needs a checkpoint store that all of "
+                        "them see (give out=... / --out on a shared file system)")
     sharding, ndev = _sharding()
     c = min(int(chunk), N)
     n_chunks = int(math.ceil(N / c))
     n_groups = int(math.ceil(n_chunks / ndev))
+    if store is not None and rank == 0:
+        store.write_plan(n_chunks, N)
+    claim = _dist.claimer(n_chunks, ndev, nproc, rank)
+    keep = rank == 0 or store is None  # only process 0 returns the lanes
+    tag = label if nproc == 1 else f"{label} p{rank}/{nproc}"
     jfn = jax.jit(fn) if jit else fn
-    parts: list = [None] * n_chunks
+    parts: dict = {}
     t0 = time.perf_counter()
-    for g in range(n_groups):
-        ids = list(range(g * ndev, (g + 1) * ndev))
+    g = done = 0
+    while (ids := claim()) is not None:
         real = [i for i in ids if i < n_chunks]
-        if store is not None and all(store.has(i) for i in real):
-            for i in real:
-                parts[i] = store.load(i)
-        else:
-            # lane indices of each chunk; chunks past the end repeat the last lane
+        todo = [i for i in real if store is None or not store.has(i)]
+        if todo:
+            # lane indices of each chunk; chunks past the end or already stored repeat the
+            # last lane (the program, and so every chunk's result, is the same)
             idx = np.concatenate([np.minimum(np.arange(i * c, (i + 1) * c),
-                                             min((i + 1) * c, N) - 1) if i < n_chunks
+                                             min((i + 1) * c, N) - 1) if i in todo
                                   else np.full(c, N - 1) for i in ids])
             args = {k: np.asarray(inputs[k])[idx] for k in names}
             if sharding is not None:
                 args = {k: jax.device_put(v, sharding) for k, v in args.items()}
             res = jax.block_until_ready(jfn(args))
             res = {k: np.asarray(v) for k, v in res.items()}
-            for j, i in enumerate(real):
+            for j, i in enumerate(ids):
+                if i not in todo:
+                    continue
                 hi = min((i + 1) * c, N)
                 out = {k: v[j * c: j * c + hi - i * c] for k, v in res.items()}
                 if store is not None:
                     store.save(i, out)
-                parts[i] = out
-        done = min((g + 1) * ndev * c, N)
+                if keep:
+                    parts[i] = out
+        done = done + sum(min((i + 1) * c, N) - i * c for i in real) if nproc > 1 \
+            else min((g + 1) * ndev * c, N)
         el = time.perf_counter() - t0
         if callable(progress):
             progress(g, n_groups, done, N, el)
         elif progress:
             rate = done / el if el > 0 else float("inf")
-            eta = (N - done) / rate if rate > 0 else 0.0
-            print(f"[{label}] chunk {g + 1}/{n_groups}: {done}/{N} points, {el:.1f} s "
+            taken = min((ids[-1] + 1) * c, N)  # all lanes up to this group are taken
+            eta = (N - taken) / (rate * nproc) if rate > 0 else 0.0
+            where = (f"{done}/{N} points" if nproc == 1 else
+                     f"{done} points here, {taken}/{N} taken")
+            print(f"[{tag}] chunk {g + 1}/{n_groups}: {where}, {el:.1f} s "
                   f"({rate:.0f} points/s), ETA {eta:.0f} s", file=sys.stderr, flush=True)
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        g += 1
+    if nproc > 1:
+        try:
+            _dist.barrier(_dist.next_key("done"))
+        except Exception as e:
+            miss = store.missing(n_chunks)
+            raise IncompleteRun(
+                f"[{tag}] not all processes finished ({str(e).splitlines()[0]}); "
+                f"{len(miss)} of {n_chunks} chunks missing ({_ranges(miss)}); the others "
+                f"are in {store.path}: rerun with --resume (resume=True) on any number of "
+                "processes to compute only these", miss) from None
+        if rank != 0:
+            return None
+    if store is not None:
+        miss = []
+        for i in range(n_chunks):
+            if i not in parts:
+                if store.has(i):
+                    parts[i] = store.load(i)
+                else:
+                    miss.append(i)
+        if miss:
+            raise IncompleteRun(f"[{tag}] chunks {_ranges(miss)} are missing from "
+                                f"{store.path}", miss)
+    return {k: np.concatenate([parts[i][k] for i in range(n_chunks)]) for k in parts[0]}

@@ -71,6 +71,8 @@ def capture_time_map(
         an ``xarray.Dataset`` with coordinates named after the grid axes and variables
         ``capture_time`` (NaN where there was no capture), ``status`` (codes; names in the
         attribute ``status_names``), ``num_steps`` and ``final_<state>`` for each state.
+        On several processes (``jax.distributed``; ``out`` required) only process 0
+        returns it and writes ``out``; the others return ``None``.
     """
     import xarray as xr
 
@@ -142,6 +144,8 @@ def capture_time_map(
 
     cat = run_chunked(solve_chunk, {k: np.asarray(v, float) for k, v in cols.items()}, chunk,
                       store=store, progress=report, label="capture map", jit=False)
+    if cat is None:  # one of several processes, not the first: process 0 writes the dataset
+        return None
 
     dims = tuple(grid)
     coords = {k: _axis(cols[k], shape, i) for i, k in enumerate(dims)}

@@ -83,6 +83,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
         ``{param}_min``, ``feasible``, ``{param}_focus_node``, ``n_steps``, ``n_rejected``,
         ``loop_iterations``, ``status`` (and the recorded states when ``record`` is given).
+        In a run on several processes (``jax.distributed``) only process 0 returns it and
+        writes ``out``; the others return ``None``.
     """
     import xarray as xr
 
@@ -138,6 +140,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
     pts = grid.points()
     res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress, jit=False)
+    if res is None:  # one of several processes, not the first: process 0 writes the dataset
+        return None
 
     shape, dims = grid.shape, grid.names
     pname = param

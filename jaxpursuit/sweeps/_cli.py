@@ -8,6 +8,36 @@ import sys
 __all__ = ["register"]
 
 
+_PARSER = None  # the sweep subparser (to rebuild a worker's command line)
+
+
+def _argv(args) -> list[str]:
+    """The command line of ``args`` without ``--processes`` (for the workers)."""
+    out = ["sweep"]
+    for a in _PARSER._actions:
+        if not a.option_strings or a.dest in ("help", "processes"):
+            continue
+        v, flag = getattr(args, a.dest, None), a.option_strings[-1]
+        if isinstance(a, argparse._StoreTrueAction):
+            out += [flag] if v else []
+        elif isinstance(a, argparse._AppendAction):
+            for item in v or []:
+                out += [flag, str(item)]
+        elif v is not None:
+            out += [flag, repr(v) if isinstance(v, float) else str(v)]
+    return out
+
+
+def _launch(args) -> int:
+    """``--processes N``: N local workers of one JAX cluster run this same sweep."""
+    from ..batch.launch import launch
+
+    cmd = [sys.executable, "-m", "jaxpursuit.cli", *_argv(args)]
+    print(f"sweep on {args.processes} local processes (each compiles once, then takes "
+          "chunks from the shared counter)", file=sys.stderr, flush=True)
+    return launch(cmd, args.processes, store=f"{args.out}.chunks")
+
+
 def cmd_sweep(args) -> int:
     from ..batch import GridError, parse_axis
     from ..cli import ParseError, parse_sets
@@ -31,9 +61,15 @@ def cmd_sweep(args) -> int:
                              f"not {name!r}")
     if not args.out.endswith(".nc"):
         raise ParseError("--out must be a netCDF file ending in .nc")
+    if args.processes < 1:
+        raise ParseError(f"--processes must be at least 1, got {args.processes}")
+    if args.processes > 1:
+        return _launch(args)
     ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
                record=record, chunk=args.chunk, out=args.out, resume=args.resume,
                available=args.available, engage=args.engage)
+    if ds is None:  # a worker other than process 0 of a multi-process run
+        return 0
     var = f"{args.param}_min"
     feas = ds["feasible"].values
     print(f"{feas.size} grid points: {(feas == 1).sum()} engageable, {(feas == 0).sum()} not, "
@@ -82,7 +118,13 @@ def register(sub) -> None:
     s.add_argument("--out", required=True, help="netCDF output (checkpoints in OUT.chunks/)")
     s.add_argument("--resume", action="store_true", help="continue a killed sweep")
     s.add_argument("--plot", help="heatmap PNG of the minimal engaging value")
+    s.add_argument("--processes", type=int, default=1, metavar="N",
+                   help="run on N local processes of one JAX cluster (loopback coordinator); "
+                   "on a cluster start one process per host/GPU with JAXPURSUIT_* variables "
+                   "instead (README: Distributed sweeps)")
     s.set_defaults(func=cmd_sweep)
+    global _PARSER
+    _PARSER = s
 
 
 _ = sys

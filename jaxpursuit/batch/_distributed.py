@@ -1,0 +1,158 @@
+"""Several processes (and hosts) on JAX's own distributed runtime.
+
+Processes find each other with :func:`jax.distributed.initialize`; its coordination service
+(process 0) gives the key-value store, the atomic counter and the barriers used here.
+Computation never crosses a process: each process runs the single-process program on its
+local devices. Environment variables (read once, when :mod:`jaxpursuit.batch` is imported,
+which ``import jaxpursuit`` does before any computation):
+
+- ``JAXPURSUIT_COORDINATOR=HOST:PORT``, ``JAXPURSUIT_NUM_PROCESSES=N``,
+  ``JAXPURSUIT_PROCESS_ID=I``: an explicit cluster (``jaxpursuit sweep --processes N`` sets
+  them for its local workers);
+- ``JAXPURSUIT_DISTRIBUTED=auto`` (or ``slurm``, ``ompi``, ``mpi4py``): JAX's own cluster
+  detection (Slurm, Open MPI, ...);
+- ``JAXPURSUIT_HEARTBEAT_TIMEOUT`` (s, JAX's default 100): a process silent that long is
+  dead, and JAX then stops the others;
+- ``JAXPURSUIT_BARRIER_TIMEOUT`` (s, default 3600): how long a finished process waits for
+  the others at the end of a run before it reports the missing chunks.
+
+A script that calls :func:`jax.distributed.initialize` itself needs none of these.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+
+import jax
+
+__all__ = ["init_from_env", "process_count", "process_index", "is_main_process",
+           "IncompleteRun"]
+
+ENV_COORD = "JAXPURSUIT_COORDINATOR"
+ENV_N = "JAXPURSUIT_NUM_PROCESSES"
+ENV_ID = "JAXPURSUIT_PROCESS_ID"
+ENV_AUTO = "JAXPURSUIT_DISTRIBUTED"
+_seq = itertools.count()
+
+
+class IncompleteRun(RuntimeError):
+    """A multi-process run ended with chunks missing (a process died or timed out); the
+    finished chunks are in the store, and a run with ``resume=True`` computes the rest."""
+
+    def __init__(self, message: str, missing: list[int]):
+        super().__init__(message)
+        self.missing = missing
+
+
+def _initialized() -> bool:
+    from jax._src import distributed
+
+    return distributed.global_state.client is not None
+
+
+def init_from_env() -> bool:
+    """Join the cluster described by the environment, if any (idempotent). Returns whether
+    this process runs as one of several."""
+    if _initialized():
+        return True
+    coord, auto = os.environ.get(ENV_COORD), os.environ.get(ENV_AUTO, "").strip().lower()
+    if not coord and auto in ("", "0", "off", "no"):
+        return False
+    from jax._src import xla_bridge
+
+    if xla_bridge.backends_are_initialized():
+        raise RuntimeError(
+            f"{ENV_COORD or ENV_AUTO} is set but JAX already computed something in this "
+            "process: import jaxpursuit (or call jaxpursuit.batch.init_from_env()) before "
+            "any JAX computation")
+    kw = {}
+    if os.environ.get("JAXPURSUIT_HEARTBEAT_TIMEOUT"):
+        kw["heartbeat_timeout_seconds"] = int(float(os.environ["JAXPURSUIT_HEARTBEAT_TIMEOUT"]))
+    if coord:
+        try:
+            n, i = int(os.environ[ENV_N]), int(os.environ[ENV_ID])
+        except (KeyError, ValueError):
+            raise RuntimeError(f"{ENV_COORD} needs integer {ENV_N} and {ENV_ID}") from None
+        jax.distributed.initialize(coord, n, i, cluster_detection_method="deactivate", **kw)
+    else:
+        method = None if auto in ("1", "auto", "yes", "on") else auto
+        jax.distributed.initialize(cluster_detection_method=method, **kw)
+    return True
+
+
+def process_count() -> int:
+    init_from_env()
+    return jax.process_count()
+
+
+def process_index() -> int:
+    init_from_env()
+    return jax.process_index()
+
+
+def is_main_process() -> bool:
+    """Process 0: the one that writes datasets (``True`` in a single-process run)."""
+    return process_index() == 0
+
+
+def barrier_timeout_ms() -> int:
+    return int(float(os.environ.get("JAXPURSUIT_BARRIER_TIMEOUT", 3600)) * 1000)
+
+
+def _client():
+    from jax._src import distributed
+
+    c = distributed.global_state.client
+    if c is None:
+        raise RuntimeError("the JAX distributed runtime is not initialized")
+    return c
+
+
+def next_key(what: str) -> str:
+    """A key of the coordination service for the next collective step. All processes run
+    the same sequence of stores and runs (as they run the same script), so the n-th key is
+    the same on all of them."""
+    return f"jaxpursuit/{next(_seq)}/{what}"
+
+
+def publish(key: str, value: str) -> None:
+    _client().key_value_set(key, value)
+
+
+def wait_for(key: str) -> str:
+    return _client().blocking_key_value_get(key, barrier_timeout_ms())
+
+
+def barrier(key: str) -> None:
+    _client().wait_at_barrier(key, barrier_timeout_ms())
+
+
+def claimer(n_chunks: int, per_group: int, nproc: int, rank: int):
+    """``claim() -> list of chunk ids`` (``per_group`` of them, ids past the end included)
+    or ``None`` when all chunks are taken. One process: groups in order. Several: each
+    group is taken from the coordination service's atomic counter, so a faster process
+    takes more groups (balanced also on a resume, where the missing chunks are anywhere);
+    a jaxlib without the counter falls back to round-robin groups (group g to g % P)."""
+    n_groups = -(-n_chunks // per_group)
+    if nproc == 1:
+        it = iter(range(n_groups))
+    else:
+        client = _client()
+        key = next_key("next_group")
+        if hasattr(client, "key_value_increment"):
+            def shared():
+                while True:
+                    g = client.key_value_increment(key, 1) - 1
+                    if g >= n_groups:
+                        return
+                    yield g
+            it = shared()
+        else:  # pragma: no cover - old jaxlib
+            it = iter(range(rank, n_groups, nproc))
+
+    def claim():
+        g = next(it, None)
+        return None if g is None else list(range(g * per_group, (g + 1) * per_group))
+
+    return claim

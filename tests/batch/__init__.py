@@ -1,0 +1,1 @@
+"""Chunked runs over several processes (JAX distributed runtime, loopback only)."""
