@@ -122,7 +122,7 @@ def run(quick=False):
     jc = jaxcont()
     if jc is not None:
         # (jaxcont's eager event detection takes seconds per call: fewer repeats in quick)
-        rows += [jc_single(jc, 2 if quick else repeats), jc_single_jit(jc, repeats)]
+        rows += [jc_single(jc, 1 if quick else repeats), jc_single_jit(jc, repeats)]
     rows.append(sp_single(repeats))
     base = rows[0]["median_s"]
     for r in rows:

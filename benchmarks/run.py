@@ -116,8 +116,8 @@ def markdown(rec):
          f"### Latest suite run: `{rec['command']}` ({rec['mode']}), {rec['date']}", "",
          f"Machine: {m.get('cpu', m['processor'])}, {m['cores']} cores, "
          f"{m.get('memory_gib', '?')} GiB, {m['backend']} ({m['devices']} device); "
-         + ", ".join(f"{k} {x}" for k, x in v.items() if x) + ". "
-         + ", ".join(f"{k} not installed" for k, x in v.items() if not x) + ".",
+         + ", ".join(f"{k} {x}" for k, x in v.items() if x) + "; "
+         + (", ".join(f"{k}" for k, x in v.items() if not x) or "nothing") + " not installed.",
          "",
          f"Duration {rec['duration_s']:.0f} s; load average at start "
          f"{m.get('load_avg_at_start')}, at end {rec.get('load_avg_at_end')} (other work "
@@ -174,7 +174,7 @@ def markdown(rec):
                      f"({x['lockstep_worst_chunk']:.2f}) |")
         d = s["devices"]
         L += ["", f"| chunk ({d['grid']} x {d['grid']} grid) | run | per point | first call "
-              "(compile) |", "|---|---|---|---|"]
+              "(with compilation) |", "|---|---|---|---|"]
         for x in s["chunk"]:
             L.append(f"| {x['chunk']} | {x['median_s']:.3f} s | {x['us_per_point']:.1f} us | "
                      f"{x['first_s']:.1f} s |")
@@ -218,7 +218,13 @@ def main(argv=None):
     ap.add_argument("--only", nargs="+", choices=NAMES, help="run only these benchmarks")
     ap.add_argument("--json", help="record path (default benchmarks/results[_quick].json)")
     ap.add_argument("--no-md", action="store_true", help="do not touch RESULTS.md")
+    ap.add_argument("--md-from", metavar="JSON", help="only regenerate RESULTS.md's section "
+                    "from a saved record")
     args = ap.parse_args(argv)
+    if args.md_from:
+        update_results_md(json.loads(Path(args.md_from).read_text()))
+        print(f"updated {HERE / 'RESULTS.md'} from {args.md_from}")
+        return 0
     mode = "quick" if args.quick else "full" if args.full else "default"
     json_path = Path(args.json) if args.json else HERE / (
         "results_quick.json" if args.quick else "results.json")
