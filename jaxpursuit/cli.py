@@ -183,11 +183,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _subcommands():
     """The subcommands defined beside their packages (each module has ``register``)."""
+    from .curves import _cli as curves_cli
     from .report import _cli as report_cli
     from .simulate import _cli as simulate_cli
     from .sweeps import _cli as sweeps_cli
 
-    return (simulate_cli, sweeps_cli, report_cli)
+    return (simulate_cli, sweeps_cli, curves_cli, report_cli)
 
 
 def _compilation_cache() -> None:

@@ -82,20 +82,20 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
     ``jax.vmap`` (nested or not) of a continuation flattens into one lock-step batch."""
 
     @custom_vmap
-    def run(st, x0, p, start, stop, d):
+    def run(st, x0, p, start, stop, d, lo, hi):
         if not both:
-            return run_batch(problem, st, x0, p, start, stop, d)
+            return run_batch(problem, st, x0, p, start, stop, d, lo, hi)
         B = x0.shape[0]
         cat = lambda z: jnp.concatenate([z, z])  # noqa: E731
         out = run_batch(problem, jax.tree.map(cat, st), cat(x0), jax.tree.map(cat, p),
-                        cat(start), cat(stop), jnp.concatenate([d, -d]))
+                        cat(start), cat(stop), jnp.concatenate([d, -d]), cat(lo), cat(hi))
         fwd = jax.tree.map(lambda z: z[:B], out)
         bwd = jax.tree.map(lambda z: z[B:], out)
         return jax.vmap(_stitch)(bwd, fwd)
 
     @run.def_vmap
-    def _rule(axis_size, in_batched, st, x0, p, start, stop, d):
-        args = (st, x0, p, start, stop, d)
+    def _rule(axis_size, in_batched, st, x0, p, start, stop, d, lo, hi):
+        args = (st, x0, p, start, stop, d, lo, hi)
         B = start.shape[-1]
 
         def flat(a, batched):
@@ -110,11 +110,11 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
 
 
 @eqx.filter_jit
-def _run(problem, settings, x0, p, start, stop, dir_sign, both):
+def _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi):
     run = _runner(problem, settings.max_steps, settings.max_events, both)
     one = lambda z: jnp.asarray(z)[None]  # noqa: E731
     out = run(jax.tree.map(one, settings), one(x0), jax.tree.map(one, p), one(start),
-              one(stop), one(dir_sign))
+              one(stop), one(dir_sign), one(lo), one(hi))
     return jax.tree.map(lambda z: z[0], out)
 
 
@@ -168,6 +168,7 @@ def continuation(
     param: str | None = None,
     levels=None,
     through_singular: bool = False,
+    bounds=None,
 ) -> Branch:
     """Continue a branch of equilibria in one parameter, from ``start`` towards ``stop``.
 
@@ -185,6 +186,9 @@ def continuation(
         settings: :class:`Settings` (tolerances and step bounds are traced values).
         direction: ``+1`` towards ``stop``, ``-1`` away from it, ``"both"`` for the two
             halves stitched into one branch (backward half first, reversed).
+        bounds: ``(lo, hi)``: the branch ends where the parameter leaves this interval
+            instead of ``[min(start, stop), max(start, stop)]`` (``stop`` then only sets
+            the initial direction); a curve that turns back may use the whole interval.
 
     Returns:
         a :class:`Branch` with fixed-size buffers, ``count`` valid points, a status, the
@@ -220,7 +224,15 @@ def continuation(
         raise ValueError(f"direction must be 1, -1 or 'both', got {direction!r}")
     both = direction == "both"
     dir_sign = jnp.float64(1.0 if both else float(direction))
-    return _run(problem, settings, x0, p, start, stop, dir_sign, both)
+    if bounds is None:
+        lo, hi = jnp.minimum(start, stop), jnp.maximum(start, stop)
+    else:
+        lo, hi = (jnp.asarray(b, jnp.float64) for b in bounds)
+        if _concrete(lo) and _concrete(hi) and _concrete(start) and not (
+                float(lo) <= float(start) <= float(hi)):
+            raise ModelError(f"bounds ({float(lo):g}, {float(hi):g}) must contain start = "
+                             f"{float(start):g}")
+    return _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi)
 
 
 _ = (math, NOT_RUN)

@@ -43,13 +43,17 @@ from ._result import (
     Settings,
 )
 
-__all__ = ["ContinuationProblem", "run_batch"]
+__all__ = ["ContinuationProblem", "run_batch", "DETECTORS"]
 
 RUNNING = -1
 # columns of the per-point test vector
 C_FOLD, C_BP, C_HOPF, C_TYPE, C_DOM, C_CRIT, C_LEV = range(7)
 # event kind codes (see EVENT_KINDS)
 K_FOLD, K_HOPF, K_BP, K_STAB, K_TYPE, K_LEVEL, K_BOUNDARY = 1, 2, 3, 4, 5, 6, 7
+
+
+#: The event detectors of a branch (all run by default; see ``ContinuationProblem.detect``).
+DETECTORS = frozenset({"fold", "hopf", "branch_point", "stability", "type", "levels"})
 
 
 class ContinuationProblem(eqx.Module):
@@ -64,14 +68,19 @@ class ContinuationProblem(eqx.Module):
             (same zero set, smooth across ``r = 0``), so the branch passes the singular
             line as an ordinary fold; eigenvalues and stability are still those of the
             original field (undefined exactly on the line).
+        detect: the event detectors to run (default all of :data:`DETECTORS`). Without
+            ``"hopf"``, ``"stability"`` and ``"type"`` no eigenvalues are computed (the
+            curves of :mod:`jaxpursuit.curves`, whose augmented Jacobian has no meaningful
+            spectrum, run that way).
     """
 
     model: Model = eqx.field(static=True)
     param: str = eqx.field(static=True)
     levels: tuple = eqx.field(static=True)
     through_singular: bool = eqx.field(static=True)
+    detect: frozenset = eqx.field(static=True)
 
-    def __init__(self, model, param, levels=None, through_singular=False):
+    def __init__(self, model, param, levels=None, through_singular=False, detect=None):
         from ..models import get_model
 
         model = get_model(model)
@@ -88,6 +97,17 @@ class ContinuationProblem(eqx.Module):
         cons = tuple(_constraint_level(model, name) for name in model.constraints)
         self.levels = tuple(parse_level(model, s) for s in specs) + cons
         self.through_singular = bool(through_singular)
+        detect = DETECTORS if detect is None else frozenset(detect)
+        unknown = detect - DETECTORS
+        if unknown:
+            raise ModelError(f"unknown detectors {sorted(unknown)}; choose from "
+                             f"{sorted(DETECTORS)}")
+        self.detect = frozenset(detect)
+
+    @property
+    def spectral(self) -> bool:
+        """Whether eigenvalues are computed (some detector needs them)."""
+        return bool(self.detect & {"hopf", "stability", "type"})
 
 
 @functools.lru_cache(maxsize=256)
@@ -168,9 +188,18 @@ class _Ctx:
 
     def point(self, u, t, A, bp):
         """Eigenvalues, stability and the test vector at a branch point."""
+        dom = self.domain(u)
+        if not self.prob.spectral:
+            x, q = u[: self.n], self.q(u[self.n])
+            levs = [jnp.asarray(lev.fn(x, q), jnp.float64) for lev in self.prob.levels]
+            dlevs = self.level_slopes(u, t)
+            nan = jnp.full((), jnp.nan)
+            tests = jnp.stack([t[self.n], bp, nan, nan, dom, nan] + levs
+                              + [jnp.asarray(g, jnp.float64) for g in dlevs])
+            lam = jnp.full((self.n,), jnp.nan * (1 + 1j))
+            return lam, jnp.int32(-1), jnp.int32(8), tests
         J = self.jac_orig(u, A)
         lam = eigvals(J)
-        dom = self.domain(u)
         # on (and numerically at) the singular line the original Jacobian is meaningless
         lam = jnp.where(jnp.abs(dom) < self.s.boundary, jnp.nan * (1 + 1j), lam)
         nu, ty = classify(lam, self.s.hyperbolic_rtol)
@@ -178,10 +207,7 @@ class _Ctx:
         crit = re[jnp.argmin(jnp.abs(re))]  # real part closest to zero: stability crossings
         x, q = u[: self.n], self.q(u[self.n])
         levs = [lev.fn(x, q) for lev in self.prob.levels]
-        dlevs = [
-            jax.jvp(lambda v, lev=lev: lev.fn(v[: self.n], self.q(v[self.n])), (u,), (t,))[1]
-            for lev in self.prob.levels
-        ]
+        dlevs = self.level_slopes(u, t)
         disc = discriminant(J, lam)
         tests = jnp.stack(
             [t[self.n], bp, hopf_test(J, lam), disc,
@@ -190,6 +216,14 @@ class _Ctx:
             + [jnp.asarray(g, jnp.float64) for g in dlevs]
         )
         return lam, nu, ty, tests
+
+    def level_slopes(self, u, t):
+        """Derivatives of the level functions along ``t`` (NaN for crossing-only levels)."""
+        return [
+            jax.jvp(lambda v, lev=lev: lev.fn(v[: self.n], self.q(v[self.n])), (u,), (t,))[1]
+            if lev.touch else jnp.full((), jnp.nan)
+            for lev in self.prob.levels
+        ]
 
     def correct(self, u0, t0, s, guess, regular=False):
         """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``."""
@@ -275,11 +309,10 @@ def _wrap_fn(model):
     return wrap
 
 
-def _start(prob, st, x0, p, start, stop, dir_sign):
+def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
     """One lane's start point: the state of the main loop and the first buffer row."""
     n = prob.model.n
     ctx = _Ctx(prob, p, st)
-    lo, hi = jnp.minimum(start, stop), jnp.maximum(start, stop)
     u_init = jnp.concatenate([jnp.asarray(x0, jnp.float64), start[None]])
 
     def G0(v):
@@ -422,7 +455,7 @@ def _finish(prob, st, c, buf, p):
     )
 
 
-def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_sign):
+def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_sign, lo, hi):
     """A batch of branches in lock-step: every argument has a leading batch axis ``B``
     (``st``'s array fields too). The main loop runs while any lane runs; lanes that have
     stopped are no-ops, and each step writes one row per lane into the point buffers
@@ -433,7 +466,8 @@ def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_s
     n, S, L = model.n, st.max_steps, len(prob.levels)
     B = x0.shape[0]
     m_cols = C_LEV + 2 * L
-    state, row = jax.vmap(functools.partial(_start, prob))(st, x0, p, start, stop, dir_sign)
+    state, row = jax.vmap(functools.partial(_start, prob))(st, x0, p, start, stop, dir_sign,
+                                                                lo, hi)
     empty = {
         "U": jnp.full((B, S + 1, n + 1), jnp.nan), "T": jnp.zeros((B, S + 1, n + 1)),
         "TV": jnp.full((B, S + 1, m_cols), jnp.nan),
@@ -496,14 +530,15 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     def t_dom(c, v, t0):
         return c.domain(v)
 
-    dets = [(K_FOLD, t_fold, None, sc[:, C_FOLD]),
-            (K_HOPF, t_crit, None, sc[:, C_HOPF] & eig_ok & dstab),
-            (K_BP, t_bp, None, sc[:, C_BP]),
-            (K_STAB, t_crit, None, eig_ok & dstab),
-            (K_TYPE, t_type, None, sc[:, C_TYPE] & eig_ok)]
+    dets = [(K_FOLD, t_fold, None, sc[:, C_FOLD], "fold"),
+            (K_HOPF, t_crit, None, sc[:, C_HOPF] & eig_ok & dstab, "hopf"),
+            (K_BP, t_bp, None, sc[:, C_BP], "branch_point"),
+            (K_STAB, t_crit, None, eig_ok & dstab, "stability"),
+            (K_TYPE, t_type, None, sc[:, C_TYPE] & eig_ok, "type")]
+    dets = [d[:4] for d in dets if d[4] in prob.detect]
     if prob.through_singular:
         dets.append((K_BOUNDARY, t_dom, None, sc[:, C_DOM]))
-    if L:
+    if L and "levels" in prob.detect:
         # all level functions share two loops (crossings, touches); the level index of an
         # event is data, and evaluating every level function is cheap
         def g_all(c, v):
@@ -515,7 +550,7 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
 
         def t_touch(c, v, t0, jl):
             t = c.tangent(v, t0)[0]
-            return jax.jvp(lambda w: g_all(c, w), (v,), (t,))[1][jl]
+            return jnp.stack(c.level_slopes(v, t))[jl]
 
         cg = slice(C_LEV, C_LEV + L)
         cd = slice(C_LEV + L, C_LEV + 2 * L)
@@ -525,8 +560,9 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         at_end = bnd_end & last & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol)
         dets.append((K_LEVEL, t_lev, "levels", sc[:, cg] & ~at_end))
         small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
-        dets.append((-K_LEVEL, t_touch, "levels",
-                     sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
+        if any(lev.touch for lev in prob.levels):
+            dets.append((-K_LEVEL, t_touch, "levels",
+                         sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
 
     empty = Events(
         kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
@@ -562,8 +598,11 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             v, t, conv, it, _ = _refine(
                 ctx_k, u0, t0, u1, lambda w: tst(ctx_k, w, t0), is_type and model.n > 3,
                 st.refine_iters)
-            _, A = value_and_jacobian(ctx.F, v)
-            lam = eigvals(ctx.jac_orig(v, A))
+            if prob.spectral:
+                _, A = value_and_jacobian(ctx.F, v)
+                lam = eigvals(ctx.jac_orig(v, A))
+            else:
+                lam = jnp.full((n,), jnp.nan * (1 + 1j))
             lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
             kind = jnp.int32(abs(kind0))
             if kind0 < 0:  # a touch counts only where the level is (nearly) reached

@@ -28,10 +28,14 @@ class Level:
     Arguments:
         expr: the text shown in results (``"k=1"``).
         fn: ``fn(x, p) -> scalar``.
+        touch: also report where the level is only touched (an extremum of ``fn`` along
+            the branch that reaches zero); ``False`` for test functions that only cross
+            (it saves the derivative along the branch).
     """
 
     expr: str
     fn: Callable
+    touch: bool = True
 
 
 def _compile_side(text: str, names: set, where: str):

@@ -1,0 +1,177 @@
+"""``jaxpursuit boundary`` and ``jaxpursuit sensitivity``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+__all__ = ["register"]
+
+
+def _names(text, what):
+    from ..cli import ParseError
+
+    out = [s.strip() for s in (text or "").split(",") if s.strip()]
+    if not out:
+        raise ParseError(f"{what} needs at least one name")
+    return out
+
+
+def _pairs(text, model):
+    from ..cli import ParseError, parse_sets
+
+    items = [s for s in (text or "").split(",") if s.strip()]
+    if any("=" not in s for s in items):
+        raise ParseError(f"--at expects NAME=VALUE,NAME=VALUE, got {text!r}")
+    return parse_sets(items, model)
+
+
+def _branch_param(model, params, given):
+    if given:
+        model.check_name(given)
+        return given
+    if "eta" in model.params and "eta" not in params:
+        return "eta"
+    return params[0]
+
+
+def cmd_boundary(args) -> int:
+    from ..cli import ParseError, parse_sets
+    from ..models import get_model
+    from . import boundary, event_curve
+
+    model = get_model(args.model)
+    params = _names(args.params, "--params")
+    if len(params) != 2:
+        raise ParseError(f"--params takes two parameter names (the curve's plane), got {params}")
+    for k in params:
+        model.check_name(k)
+    sets = parse_sets(args.set, model)
+    branch = _branch_param(model, params, args.param)
+    rng = None
+    if args.range:
+        from ..batch import parse_axis
+
+        name, vals = parse_axis(args.range + ":2" if args.range.count(":") == 1
+                                else args.range)
+        if name != params[1]:
+            raise ParseError(f"--range is for the curve's second parameter {params[1]!r}, "
+                             f"not {name!r}")
+        rng = (float(vals.min()), float(vals.max()))
+    if branch == params[1]:
+        raise ParseError(f"the branch parameter {branch!r} cannot be the curve's continuation "
+                         f"parameter; put it first in --params or choose another --param")
+    if branch == params[0]:
+        if args.start is None or args.stop is None:
+            raise ParseError(f"give --from and --to: the range of the branch in {branch!r} on "
+                             "which the event is located")
+        c = event_curve(model, args.from_event, params, branch=branch, start=args.start,
+                        stop=args.stop, at=sets, range=rng)
+    else:
+        c = boundary(model, params, param=branch, engage=args.from_event, start=args.start,
+                     stop=args.stop, available=args.available, at=sets, range=rng)
+    print(c.summary())
+    c.to_csv(args.out)
+    print(f"wrote {args.out}")
+    if args.json:
+        from ..cli import write_json
+
+        write_json(args.json, {"model": c.model, "params": list(c.params), "event": c.event,
+                               "held": c.held, "limit": c.limit, "status": list(c.status),
+                               "events": c.events})
+        print(f"wrote {args.json}")
+    if args.plot:
+        from ..plot.curves import curve_plot
+
+        curve_plot(c, args.plot, units={k: model.params[k].unit for k in params})
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_sensitivity(args) -> int:
+    from ..models import get_model
+    from . import sensitivity
+
+    model = get_model(args.model)
+    from ..cli import parse_sets
+
+    at = {**parse_sets(args.set, model), **_pairs(args.at, model)}
+    wrt = _names(args.wrt, "--wrt") if args.wrt else None
+    param = _branch_param(model, [], args.param)
+    S = sensitivity(model, at, wrt, param=param, engage=args.engage, start=args.start,
+                    stop=args.stop, available=args.available)
+    where = ", ".join(f"{k}={v:g}" for k, v in at.items()) or "defaults"
+    print(f"{model.name} at {where}: {param}_min = {S['value']:.12g}  ({S['event']})")
+    print(f"{'p':>8} {'value':>14} {'d ' + param + '_min/dp':>18} {'elasticity':>12} "
+          f"{'central diff.':>18}")
+    for r in S["rows"]:
+        print(f"{r['name']:>8} {r['value']:>14.6g} {r['derivative']:>18.10g} "
+              f"{r['elasticity']:>12.8f} {r['finite_difference']:>18.10g}")
+    print("elasticity = (p / eta_min) d eta_min/dp: +1 means 1 % more p needs 1 % more "
+          f"{param}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(S, fh, indent=2)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def register(sub) -> None:
+    b = sub.add_parser(
+        "boundary",
+        help="trace the engagement boundary (or any event) as a curve in two parameters",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+        "  # where the minimal engaging throttle reaches full thrust, a w = V_max:\n"
+        "  jaxpursuit boundary --model paper3d --params a,omega --range omega=0.01:3 \\\n"
+        "      --out boundary.csv --plot boundary.png\n"
+        "  # a fold located on the branch in b1, continued in (b1, b2):\n"
+        "  jaxpursuit boundary --model MYMODEL --params b1,b2 --from-event fold \\\n"
+        "      --from -2 --to 2 --range b2=-1:2 --out fold.csv\n"
+        "The event is located on a branch in --param (default eta) from --from to --to at\n"
+        "the --set values. When --param is not one of --params, the curve follows the\n"
+        "event at --param = --available (full thrust), or the declared constraint that\n"
+        "binds first. Codimension-two points met on the way are refined and listed.",
+    )
+    b.add_argument("--model", required=True)
+    b.add_argument("--params", required=True, metavar="P1,P2", help="the curve's two parameters")
+    b.add_argument("--from-event", default=None, metavar="EVENT",
+                   help="fold, hopf, boundary or level:EXPR=VALUE (default: the model's "
+                   "engagement condition, level:k=1 for the paper's models)")
+    b.add_argument("--param", default=None,
+                   help="the branch parameter the event is located on (default eta)")
+    b.add_argument("--from", dest="start", type=float, default=None,
+                   help="branch start (default 1e-3 x available)")
+    b.add_argument("--to", dest="stop", type=float, default=None,
+                   help="branch end (default: available)")
+    b.add_argument("--available", type=float, default=1.0,
+                   help="the value of --param held along the boundary (default 1)")
+    b.add_argument("--range", default=None, metavar="P2=LO:HI",
+                   help="range of the second parameter along the curve")
+    b.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="fix a parameter (also the curve's start point)")
+    b.add_argument("--out", required=True, help="CSV: one row per curve point")
+    b.add_argument("--json", help="also write the curve's events and statuses as JSON")
+    b.add_argument("--plot", help="PNG of the curve with its special points")
+    b.set_defaults(func=cmd_boundary)
+
+    s = sub.add_parser(
+        "sensitivity",
+        help="derivatives of the minimal engaging throttle w.r.t. model parameters (IFT)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n"
+        "  jaxpursuit sensitivity --model paper3d --at a=150,omega=0.5 --wrt Tm,S,CD,m\n"
+        "Derivatives by the implicit function theorem at the refined event, checked\n"
+        "against central differences (printed beside them).",
+    )
+    s.add_argument("--model", required=True)
+    s.add_argument("--at", default="", metavar="A=V,B=W", help="the point (parameter values)")
+    s.add_argument("--wrt", default=None, metavar="P,Q", help="parameters (default: all)")
+    s.add_argument("--param", default=None, help="the throttle-like parameter (default eta)")
+    s.add_argument("--engage", default=None, help="the event (default: engagement)")
+    s.add_argument("--from", dest="start", type=float, default=None, help="branch start")
+    s.add_argument("--to", dest="stop", type=float, default=None, help="branch end")
+    s.add_argument("--available", type=float, default=1.0)
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="fix a parameter")
+    s.add_argument("--json", help="write the result as JSON")
+    s.set_defaults(func=cmd_sensitivity)

@@ -1,0 +1,463 @@
+"""Two-parameter curves of events, and the engagement boundary of the reachable set."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..branch import (
+    EVENT_KINDS,
+    STATUS,
+    ContinuationProblem,
+    Settings,
+    continuation,
+    parse_level,
+    status_message,
+)
+from ..models import ModelError, get_model
+from ._augmented import augmented_model, coord_name, is_log
+from ._conditions import EventSpec, lyapunov1, omega2
+from ._conditions import field as event_field
+
+__all__ = ["Curve", "CurveError", "locate_event", "event_curve", "boundary", "curve_problem",
+           "parse_event"]
+
+#: the detectors a curve runs: its own turning points (and cusps), branch points, and the
+#: level events (codimension-two tests, limits, user levels); no spectra of the augmented
+#: Jacobian
+CURVE_DETECTORS = frozenset({"fold", "branch_point", "levels"})
+
+
+class CurveError(ValueError):
+    """The event to continue was not found, or a curve could not be started."""
+
+
+def curve_settings() -> Settings:
+    """Default settings of a curve (steps in log coordinates for positive parameters)."""
+    return Settings(max_steps=256, max_events=16, ds=0.01, ds_max=0.05)
+
+
+def parse_event(model, text: str | None):
+    """``(kind, level)`` from ``"fold"``, ``"hopf"``, ``"boundary"`` or ``"level:EXPR=V"``;
+    ``None`` is the model's engagement condition (its first level, else the boundary)."""
+    if text is None:
+        from ..sweeps import engagement_condition
+
+        kind, expr = engagement_condition(model, None)
+        text = "boundary" if kind == "boundary" else f"level:{expr}"
+    if text in ("fold", "hopf"):
+        return text, None
+    if text == "boundary":
+        if model.domain is None or model.f_regular is None:
+            raise CurveError(f"model {model.name!r} has no singular boundary with a "
+                             "desingularized field; choose fold, hopf or level:EXPR=VALUE")
+        from ..branch import Level
+
+        return "boundary", Level("boundary", model.domain)
+    if text.startswith("level:"):
+        return "level", parse_level(model, text[len("level:"):])
+    raise CurveError(f"event must be fold, hopf, boundary or level:EXPR=VALUE, got {text!r}")
+
+
+def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), levels=()):
+    """The :class:`ContinuationProblem` whose branches are curves of ``spec``: unknowns the
+    states and ``frees`` (one per condition: the event's and each of ``extra``), continued
+    in ``cont``. Vmappable like any branch (a batch of curves is one lock-step batch).
+
+    Returns:
+        ``(problem, augmented model)``.
+    """
+    model = get_model(model)
+    frees = tuple(frees)
+    if logs is None:
+        logs = frozenset(k for k in (*frees, cont) if is_log(model.params[k]))
+    aug, tests = augmented_model(model, spec, frees, cont, frozenset(logs), tuple(extra))
+    levs = tests + tuple(parse_level(aug, s) for s in levels)
+    prob = ContinuationProblem(aug, coord_name(cont, cont in logs), levs, detect=CURVE_DETECTORS)
+    return prob, aug
+
+
+@dataclass
+class Curve:
+    """A curve of an event in two parameters (host-side arrays, valid points only).
+
+    Fields: ``params`` (the two parameter names of the plane), ``values`` (name -> array
+    over the curve's points: both parameters, every state, every free parameter),
+    ``event`` (what is continued), ``held`` (parameters fixed along it), ``status``
+    (of the two halves, from the start towards the lower and the upper end of the range),
+    ``events`` (dicts: ``kind``, the parameter values, the state, ``converged``),
+    ``limit`` (for an engagement boundary: ``thrust`` or the constraint that binds).
+    """
+
+    model: str
+    params: tuple
+    values: dict
+    event: str
+    held: dict
+    status: tuple
+    events: list = field(default_factory=list)
+    limit: str | None = None
+    extra_columns: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return len(next(iter(self.values.values())))
+
+    @property
+    def message(self) -> str:
+        return "; ".join(f"{side}: {status_message(s)}" for side, s in zip(("lower", "upper"),
+                                                                           self.status))
+
+    def to_csv(self, path) -> None:
+        """One row per point: the columns of ``values`` (then ``extra_columns``)."""
+        cols = {**self.values, **self.extra_columns}
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(list(cols))
+            for i in range(self.n_points):
+                w.writerow([repr(float(cols[k][i])) for k in cols])
+
+    def summary(self) -> str:
+        p1, p2 = self.params
+        v1, v2 = self.values[p1], self.values[p2]
+        lines = [f"{self.model}: {self.event} in ({p1}, {p2})"
+                 + (f", {', '.join(f'{k}={v:g}' for k, v in self.held.items())} held"
+                    if self.held else "")
+                 + (f"; limit: {self.limit}" if self.limit else ""),
+                 f"  {self.n_points} points, {p1} in [{v1.min():.6g}, {v1.max():.6g}], "
+                 f"{p2} in [{v2.min():.6g}, {v2.max():.6g}]; {self.message}"]
+        for e in self.events:
+            where = ", ".join(f"{k}={e[k]:.10g}" for k in self.params)
+            lines.append(f"  {e['kind']:<17} at {where}" + ("" if e["converged"]
+                                                             else " (not converged)"))
+        return "\n".join(lines)
+
+
+def _tangent_null(fn, u):
+    A = np.asarray(jax.jacfwd(fn)(jnp.asarray(u)))
+    _, _, vt = np.linalg.svd(A)
+    return vt[-1]
+
+
+def locate_event(model, event, param, start, stop, params=None, settings=None, x0=None):
+    """Find the first ``event`` on the branch in ``param`` from ``start`` to ``stop``.
+
+    Arguments:
+        model: a model or its name.
+        event: ``"fold"``, ``"hopf"``, ``"boundary"``, ``"level:EXPR=VALUE"`` or ``None``
+            (the engagement condition).
+        param: the branch parameter.
+        start, stop: its range.
+        params: the other parameters.
+        x0: a guess of the branch's start state (default: the model's).
+
+    Returns:
+        ``(spec, x, value)``: the resolved :class:`EventSpec` (a level reached at its
+        extremum along the branch becomes a ``touch``; an event on the singular line uses
+        the desingularized field), the refined state and ``param`` there.
+    """
+    model = get_model(model)
+    kind, level = parse_event(model, event)
+    levels = list(model.levels)
+    if kind == "level" and level.expr not in levels:
+        levels.append(level)
+    prob = ContinuationProblem(model, param, levels)
+    b = continuation(prob, start, stop, params=params, x0=x0,
+                     settings=settings or Settings(max_steps=512))
+    want = {"fold": "fold", "hopf": "hopf", "boundary": "boundary", "level": "level"}[kind]
+    found = [e for e in b.event_list() if e["kind"] == want
+             and (kind != "level" or e.get("expr") == level.expr)]
+    if not found:
+        raise CurveError(
+            f"no {event or 'engagement'} event on the branch of {model.name!r} in {param} "
+            f"from {start:g} to {stop:g} ({b.message}); widen the range or choose another "
+            "event or start point")
+    e = found[0]
+    x = np.array([e["state"][s] for s in model.states])
+    val = float(e["param"])
+    q = model.parameters(params)
+    q[param] = jnp.float64(val)
+    regular = False
+    if model.domain is not None and model.f_regular is not None:
+        regular = bool(abs(float(model.domain(jnp.asarray(x), q))) < 1e-6)
+    if kind == "boundary":
+        return EventSpec("level", level, param, True), x, val
+    if kind in ("fold", "hopf"):
+        return EventSpec(kind, None, param, regular), x, val
+    F = event_field(model, EventSpec("level", level, param, regular))
+
+    def Fu(u):
+        qq = dict(q)
+        qq[param] = u[-1]
+        return jnp.asarray(F(u[:-1], qq), jnp.float64)
+
+    def gu(u):
+        qq = dict(q)
+        qq[param] = u[-1]
+        return jnp.asarray(level.fn(u[:-1], qq), jnp.float64)
+
+    u = np.concatenate([x, [val]])
+    t = _tangent_null(Fu, u)
+    grad = np.asarray(jax.grad(gu)(jnp.asarray(u)))
+    touch = abs(grad @ t) <= 1e-6 * np.linalg.norm(grad)
+    return EventSpec("touch" if touch else "level", level, param, regular), x, val
+
+
+def _default_range(model, name, v):
+    ps = model.params[name]
+    if is_log(ps):
+        return v / 100.0, v * 100.0
+    lo = ps.lower if ps.lower > -math.inf else v - 10.0 * max(1.0, abs(v))
+    hi = ps.upper if ps.upper < math.inf else v + 10.0 * max(1.0, abs(v))
+    return lo, hi
+
+
+def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c0, lo, hi,
+                settings):
+    """The curve from ``cont = c0`` towards ``lo`` and towards ``hi`` (one batch of two)."""
+    prob, aug = curve_problem(model, spec, frees, cont, extra=extra, levels=levels)
+    logs = {k for k in (*frees, cont) if is_log(model.params[k])}
+    tr = (lambda k, v: math.log(v) if k in logs else v)
+    y0 = jnp.asarray(list(x0) + [tr(k, free_vals[k]) for k in frees], jnp.float64)
+    cn = coord_name(cont, cont in logs)
+    fixed = {k: v for k, v in fixed.items() if k not in frees and k != cont}
+    for k, v in fixed.items():
+        model.check_value(k, v)
+    start = jnp.float64(tr(cont, c0))
+    stops = jnp.asarray([tr(cont, lo), tr(cont, hi)], jnp.float64)
+    fixed_j = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
+    # both halves may use the whole range (a curve that turns back, e.g. at a cusp)
+    B = jax.vmap(lambda s: continuation(prob, start, s, params=fixed_j, x0=y0,
+                                        settings=settings, bounds=(stops[0], stops[1])))(stops)
+    return prob, aug, B, logs, cn
+
+
+def _collect(model, spec, prob, aug, B, logs, frees, cont, fixed, p_names):
+    """Host-side: the stitched points and the classified events of a two-halves batch."""
+    n = model.n
+    cols = {}
+    parts, evs = [], []
+    for h in (0, 1):
+        c = int(B.count[h])
+        P = np.asarray(B.param[h])[:c]
+        X = np.asarray(B.x[h])[:c]
+        parts.append((P, X))
+        ev = B.events
+        for i in range(int(ev.count[h])):
+            evs.append((h, int(ev.kind[h, i]), float(ev.param[h, i]), np.asarray(ev.x[h, i]),
+                        bool(ev.converged[h, i]), int(ev.level[h, i])))
+    (P0, X0), (P1, X1) = parts
+    P = np.concatenate([P0[::-1][:-1], P1]) if len(P0) else P1
+    X = np.concatenate([X0[::-1][:-1], X1]) if len(X0) else X1
+
+    def unlog(k, v):
+        return np.exp(v) if k in logs else v
+
+    cols[cont] = unlog(cont, P)
+    for j, k in enumerate(frees):
+        cols[k] = unlog(k, X[:, n + j])
+    for j, s in enumerate(model.states):
+        cols[s] = X[:, j]
+    values = {k: cols[k] for k in p_names}
+    values.update({k: v for k, v in cols.items() if k not in values})
+
+    f_aug = aug.f
+    q_aug = aug.parameters(fixed | ({coord_name(cont, True): 0.0} if cont in logs else {}))
+    cn = prob.param
+    events = []
+    for h, kind, pv, y, conv, lev in evs:
+        name = EVENT_KINDS[kind]
+        if name == "level":
+            name = prob.levels[lev].expr
+        if name == "fold":
+            # the curve turns back in its continuation parameter; where the other
+            # parameter's tangent component vanishes too, the projection onto the parameter
+            # plane stops: a cusp of a fold curve
+            def G(u):
+                qq = dict(q_aug)
+                qq[cn] = u[-1]
+                return f_aug(u[:-1], qq)
+
+            t = _tangent_null(G, np.concatenate([y, [pv]]))
+            name = "cusp" if (spec.kind == "fold" and np.max(np.abs(t[n:]))
+                              <= 1e-6) else "turning_point"
+        d = {"kind": name, cont: float(unlog(cont, pv)), "converged": conv, "half":
+             ("lower", "upper")[h]}
+        for j, k in enumerate(frees):
+            d[k] = float(unlog(k, y[n + j]))
+        d["state"] = {s: float(y[j]) for j, s in enumerate(model.states)}
+        events.append(d)
+    # the start point is in both halves: drop duplicate events there
+    uniq = []
+    for d in events:
+        if not any(u["kind"] == d["kind"] and all(
+                abs(u[k] - d[k]) <= 1e-9 * (1 + abs(d[k])) for k in p_names) for u in uniq):
+            uniq.append(d)
+    return values, uniq
+
+
+def _extra_columns(model, spec, values, fixed, frees, cont):
+    """Along a Hopf curve: the frequency (NaN at a neutral saddle) and ``l1``."""
+    if spec.kind != "hopf":
+        return {}
+    F = event_field(model, spec)
+    X = jnp.asarray(np.stack([values[s] for s in model.states], axis=1))
+    base = model.parameters({k: v for k, v in fixed.items() if k not in frees and k != cont})
+    pv = {k: jnp.asarray(values[k]) for k in (*frees, cont)}
+
+    def one(x, pvals):
+        q = dict(base)
+        q.update(pvals)
+        J = jax.jacfwd(lambda z: jnp.asarray(F(z, q), jnp.float64))(x)
+        w2 = omega2(J)
+        return (jnp.where(w2 > 0, jnp.sqrt(jnp.abs(w2)), jnp.nan),
+                lyapunov1(lambda z: jnp.asarray(F(z, q), jnp.float64), x))
+
+    w, l1 = jax.jit(jax.vmap(one))(X, pv)
+    return {"omega_hopf": np.asarray(w), "l1": np.asarray(l1)}
+
+
+def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=None,
+                hold=None, range=None, settings=None, levels=(), x0=None):
+    """Continue an event of a branch in two parameters.
+
+    The event is first located on the branch in ``branch`` (from ``start`` to ``stop``)
+    at the parameter values ``at``; then the defining system ``[f; g]`` (see
+    :mod:`jaxpursuit.curves._conditions`) is continued by the compiled engine.
+
+    - ``branch`` is ``params[0]`` (the default): the classic two-parameter curve, e.g. a
+      fold curve in ``(beta1, beta2)``, continued in ``params[1]`` over ``range``.
+    - ``branch`` is a third parameter (the throttle): the curve in ``params`` on which the
+      event happens at ``branch = hold`` (the engagement boundary, :func:`boundary`).
+      The located event is first moved along ``params[0]`` (``params[1]`` fixed) until
+      ``branch`` reaches ``hold`` or a declared constraint starts to bind, whichever is
+      nearer; the curve then follows that limit.
+
+    Arguments:
+        model: a model or its name.
+        event: see :func:`parse_event`.
+        params: the two parameters of the curve ``(p1, p2)``.
+        branch, start, stop: the branch on which the event is located.
+        at: values of the other parameters, and the start values of ``p1``, ``p2``.
+        hold: the value of ``branch`` along the curve (when it is not ``p1``).
+        range: ``(lo, hi)`` of ``p2`` along the curve (default: a factor 100 either way
+            for positive parameters, else the parameter's range).
+        settings: :class:`Settings` of the curve's continuation (default
+            :func:`curve_settings`); positive parameters are continued in ``log``.
+        levels: extra level expressions on the curve's states and parameters.
+        x0: a guess of the state at the start of the branch (default: the model's).
+
+    Returns:
+        a :class:`Curve`.
+    """
+    model = get_model(model)
+    p1, p2 = params
+    for k in (p1, p2):
+        model.check_name(k)
+    if p1 == p2:
+        raise CurveError(f"the two parameters of a curve must differ, got {p1!r} twice")
+    branch = branch or p1
+    model.check_name(branch)
+    at = dict(at or {})
+    fixed_all = {k: float(v) for k, v in model.parameters(at).items()}
+    settings = settings or curve_settings()
+    settings.check()
+    if start is None or stop is None:
+        raise CurveError(f"give the range of the branch in {branch!r} (start, stop) on which "
+                         "the event is located")
+    locate_at = {k: v for k, v in fixed_all.items() if k != branch}
+    spec, x, val = locate_event(model, event, branch, start, stop, locate_at, x0=x0)
+    lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
+    if not lo < fixed_all[p2] < hi:
+        raise CurveError(f"the start value {p2} = {fixed_all[p2]:g} must lie inside the curve's "
+                         f"range ({lo:g}, {hi:g})")
+    held, limit, extra = {}, None, ()
+    frees = (p1,)
+    fixed = dict(fixed_all)
+    free_vals = {p1: fixed_all[p1]}
+    if branch == p1:
+        free_vals[p1] = val
+    else:
+        if hold is None:
+            raise CurveError(f"the event is located on a branch in {branch!r}, which is not a "
+                             f"curve parameter: give hold= (its value along the curve)")
+        model.check_value(branch, hold)
+        # move along p1 (p2 fixed) until branch = hold or a constraint binds
+        fixed[branch] = val
+        l1_, h1_ = _default_range(model, p1, fixed_all[p1])
+        prob, aug, B, logs, _ = _run_halves(
+            model, spec, (branch,), p1, (), (f"{branch}={hold!r}",), x, {branch: val},
+            fixed, fixed_all[p1], l1_, h1_, settings)
+        _, evs = _collect(model, spec, prob, aug, B, logs, (branch,), p1, {
+            k: v for k, v in fixed.items() if k not in (branch, p1)}, (p1, branch))
+        limits = [e for e in evs if e["kind"] in (f"{branch}={hold!r}", *model.constraints)]
+        if not limits:
+            raise CurveError(
+                f"moving {p1} from {fixed_all[p1]:g} over [{l1_:g}, {h1_:g}] with {p2} = "
+                f"{fixed_all[p2]:g}, the {spec.label} never reaches {branch} = {hold:g} nor a "
+                "declared constraint; start from another point")
+        e0 = min(limits, key=lambda e: abs(math.log(e[p1] / fixed_all[p1]))
+                 if is_log(model.params[p1]) else abs(e[p1] - fixed_all[p1]))
+        x = np.array([e0["state"][s] for s in model.states])
+        free_vals = {p1: e0[p1]}
+        if e0["kind"] in model.constraints:
+            limit = e0["kind"]
+            frees = (branch, p1)
+            free_vals[branch] = e0[branch]
+            from ..branch import Level
+
+            extra = (Level(limit, model.constraints[limit]),)
+        else:
+            limit = "thrust" if branch == "eta" else f"{branch}={hold:g}"
+            held = {branch: float(hold)}
+            fixed[branch] = float(hold)
+    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, tuple(levels), x,
+                                        free_vals, fixed, fixed_all[p2], lo, hi, settings)
+    rest = {k: v for k, v in fixed.items() if k not in (*frees, p2)}
+    values, evs = _collect(model, spec, prob, aug, B, logs, frees, p2, rest, (p1, p2))
+    for k, v in held.items():
+        values[k] = np.full(len(values[p1]), v)
+    status = tuple(int(s) for s in np.asarray(B.status))
+    cur = Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
+                held=held, status=status, events=evs, limit=limit)
+    cur.extra_columns = _extra_columns(model, spec, values, rest, frees, p2)
+    return cur
+
+
+def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=None, stop=None,
+             available=1.0, at=None, range=None, settings=None):
+    """The engagement boundary of the reachable set as a curve in ``params``: where the
+    minimal engaging ``param`` (the throttle) equals ``available``, or where a declared
+    constraint starts to bind at engagement.
+
+    Arguments:
+        model: a model or its name.
+        params: the plane of the curve (default ``("a", "omega")``).
+        param: the branch parameter whose minimal engaging value is bounded (``eta``).
+        engage: the engagement event (default: the model's, see
+            :func:`jaxpursuit.sweeps.engagement_condition`).
+        start, stop: the branch range on which engagement is located (default
+            ``1e-3 * available`` to ``available``).
+        available: the largest value of ``param`` (full thrust: 1).
+        at: the other parameters and the start point of the curve.
+        range: ``(lo, hi)`` of ``params[1]`` along the curve.
+
+    Returns:
+        a :class:`Curve` (``limit``: ``thrust`` or the binding constraint).
+    """
+    model = get_model(model)
+    if param in params:
+        raise CurveError(f"{param!r} is the bounded parameter; the curve's parameters must be "
+                         "two others")
+    start = 1e-3 * available if start is None else start
+    stop = available if stop is None else stop
+    return event_curve(model, engage, params, branch=param, start=start, stop=stop, at=at,
+                       hold=available, range=range, settings=settings)
+
+
+_ = (STATUS, ModelError)

@@ -1,0 +1,63 @@
+"""Two-parameter curves: the curve in its parameter plane with its special points."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["curve_plot"]
+
+_MARK = {"cusp": ("v", "tab:red"), "bogdanov_takens": ("s", "tab:purple"),
+         "zero_hopf": ("D", "tab:brown"), "generalized_hopf": ("^", "tab:green"),
+         "turning_point": ("o", "0.4"), "branch_point": ("x", "k")}
+
+
+def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
+    """Curves (:class:`jaxpursuit.curves.Curve`) in their parameter plane, codimension-two
+    points and limit changes marked.
+
+    Arguments:
+        curves: a curve or a list of curves in the same plane.
+        path: write a PNG there.
+        log: log axes (default: where every value is positive and spans a decade).
+        title: the title.
+        ax: draw into these axes.
+        units: optional name -> unit for the axis labels.
+
+    Returns:
+        the matplotlib figure.
+    """
+    curves = curves if isinstance(curves, (list, tuple)) else [curves]
+    p1, p2 = curves[0].params
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.0, 4.6))
+    else:
+        fig = ax.figure
+    seen = set()
+    for c in curves:
+        lab = c.event + (f" ({c.limit})" if c.limit else "")
+        ax.plot(c.values[p1], c.values[p2], "-", lw=1.6, label=lab)
+        for e in c.events:
+            m, col = _MARK.get(e["kind"], ("*", "tab:orange"))
+            ax.plot(e[p1], e[p2], m, color=col, ms=8, mfc="none" if m != "x" else None,
+                    mew=1.6, label=None if e["kind"] in seen else e["kind"].replace("_", " "))
+            seen.add(e["kind"])
+    for name, setter in ((p1, ax.set_xscale), (p2, ax.set_yscale)):
+        v = np.concatenate([c.values[name] for c in curves])
+        lg = (np.all(v > 0) and v.max() / v.min() > 10) if log is None else log
+        if lg:
+            setter("log")
+    u = units or {}
+    ax.set_xlabel(f"{p1}" + (f" [{u[p1]}]" if p1 in u else ""))
+    ax.set_ylabel(f"{p2}" + (f" [{u[p2]}]" if p2 in u else ""))
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or f"{curves[0].model}: two-parameter curves")
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+    return fig
