@@ -342,7 +342,8 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         except Exception as e:
             miss = store.missing(n_chunks)
             raise IncompleteRun(
-                f"[{tag}] not all processes finished ({str(e).splitlines()[0]}); "
+                f"[{tag}] not all processes finished "
+                f"({(str(e).splitlines() or [type(e).__name__])[0]}); "
                 f"{len(miss)} of {n_chunks} chunks missing ({_ranges(miss)}); the others "
                 f"are in {store.path}: rerun with --resume (resume=True) on any number of "
                 "processes to compute only these", miss) from None

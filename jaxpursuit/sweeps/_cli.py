@@ -39,7 +39,7 @@ def _launch(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from ..batch import GridError, parse_axis
+    from ..batch import GridError, IncompleteRun, parse_axis
     from ..cli import ParseError, parse_sets
     from ..models import get_model
     from . import sweep
@@ -65,9 +65,13 @@ def cmd_sweep(args) -> int:
         raise ParseError(f"--processes must be at least 1, got {args.processes}")
     if args.processes > 1:
         return _launch(args)
-    ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
-               record=record, chunk=args.chunk, out=args.out, resume=args.resume,
-               available=args.available, engage=args.engage)
+    try:
+        ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
+                   record=record, chunk=args.chunk, out=args.out, resume=args.resume,
+                   available=args.available, engage=args.engage)
+    except IncompleteRun as e:  # another process died or timed out: say what is missing
+        print(f"error: {e}", file=sys.stderr)
+        return 3
     if ds is None:  # a worker other than process 0 of a multi-process run
         return 0
     var = f"{args.param}_min"

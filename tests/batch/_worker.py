@@ -3,7 +3,7 @@
 ``python _worker.py MODE OUT LOG``: MODE ``kill`` makes process 1 SIGKILL itself at its
 second group of chunks (mid-sweep) while process 0 waits; each process writes the number
 of groups it ran to ``LOG.<rank>``; MODE ``capture`` runs a capture-time map instead
-(its arguments as JSON in LOG).
+(its arguments as JSON in LOG); MODE ``stuck`` makes process 1 hang in a chunk.
 """
 
 import json
@@ -40,6 +40,20 @@ def progress(i, n, done, total, seconds):
         time.sleep(2.0)
 
 
+if mode == "stuck":  # process 1 hangs inside its first chunk: the barrier times out
+    from jaxpursuit.batch import ChunkStore, IncompleteRun, run_chunked
+
+    def fn(v):
+        time.sleep(5.0 if rank == 1 else 0.3)
+        return {"y": np.asarray(v["x"]) * 2}
+
+    try:
+        run_chunked(fn, {"x": np.arange(20.0)}, 4, store=ChunkStore(out, {}, resume=False),
+                    progress=False, jit=False)
+    except IncompleteRun as e:
+        print(f"IncompleteRun {json.dumps(e.missing)}", flush=True)
+        sys.exit(3)
+    sys.exit(0)
 if mode == "capture":  # an ensemble: a capture-time map (diffrax), arguments as JSON in LOG
     ds = jp.simulate.capture_time_map(**json.loads(log), out=out)
     assert (ds is None) == (rank != 0)

@@ -2,6 +2,7 @@
 same dataset bit for bit; a process killed mid-sweep, then ``--resume`` on another number
 of processes completes the same dataset."""
 
+import json
 import pathlib
 import sys
 
@@ -62,6 +63,27 @@ def test_killed_process_then_resume(tmp_path, ref, capsys):
     same(xr.load_dataset(out, engine="scipy"), ref)
 
 
+def test_stuck_process_barrier_timeout(tmp_path):
+    """The cluster path (JAXPURSUIT_* variables, no launcher): a process that hangs makes
+    the final barrier time out; process 0 names the chunk that process 1 still holds."""
+    import os
+    import subprocess
+
+    from jaxpursuit.batch.launch import free_port
+
+    env = dict(os.environ, JAXPURSUIT_COORDINATOR=f"127.0.0.1:{free_port()}",
+               JAXPURSUIT_NUM_PROCESSES="2", JAXPURSUIT_BARRIER_TIMEOUT="2")
+    procs = [subprocess.Popen([sys.executable, str(HERE / "_worker.py"), "stuck",
+                               str(tmp_path / "st"), "-"], stdout=subprocess.PIPE, text=True,
+                              env=dict(env, JAXPURSUIT_PROCESS_ID=str(i))) for i in (0, 1)]
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    assert [p.returncode for p in procs] == [3, 3], outs
+    # process 0 reports the one chunk process 1 held; process 1 saved it before it, too,
+    # reached the (failed) barrier, so a resume would only assemble
+    assert len(json.loads(outs[0].split("IncompleteRun ")[1])) == 1
+    assert missing_chunks(tmp_path / "st") == []
+
+
 def test_worker_command_line_round_trip():
     from jaxpursuit.cli import build_parser
     from jaxpursuit.sweeps._cli import _argv
@@ -87,8 +109,6 @@ def test_single_process_needs_nothing(tmp_path):
 @pytest.mark.slow
 def test_capture_map_two_processes(tmp_path):
     """Ensembles (capture-time maps) run on the same mechanism: 2 processes, same data."""
-    import json
-
     import jaxpursuit as jp
 
     kw = dict(model="paper2d", grid={"k": [1.5, 2.0, 2.5], "phi": [0.0, 0.5, 1.0]},
