@@ -22,6 +22,7 @@ from ._curve import (
     event_curve,
     locate_event,
     parse_event,
+    reachable_boundary,
 )
 from ._gradients import event_location, sensitivity
 
@@ -37,5 +38,6 @@ __all__ = [
     "locate_event",
     "lyapunov1",
     "parse_event",
+    "reachable_boundary",
     "sensitivity",
 ]

@@ -38,7 +38,7 @@ def _branch_param(model, params, given):
 def cmd_boundary(args) -> int:
     from ..cli import ParseError, parse_sets
     from ..models import get_model
-    from . import boundary, event_curve
+    from . import boundary, event_curve, reachable_boundary
 
     model = get_model(args.model)
     params = _names(args.params, "--params")
@@ -67,25 +67,57 @@ def cmd_boundary(args) -> int:
                              "which the event is located")
         c = event_curve(model, args.from_event, params, branch=branch, start=args.start,
                         stop=args.stop, at=sets, range=rng)
+    elif args.all_limits:
+        segs = reachable_boundary(model, params, param=branch, engage=args.from_event,
+                                  start=args.start, stop=args.stop, available=args.available,
+                                  at=sets, range=rng)
     else:
         c = boundary(model, params, param=branch, engage=args.from_event, start=args.start,
                      stop=args.stop, available=args.available, at=sets, range=rng)
-    print(c.summary())
-    c.to_csv(args.out)
+    if args.all_limits and branch != params[0]:
+        for c in segs:
+            print(c.summary())
+        _segments_csv(segs, args.out)
+        c = segs[0]
+    else:
+        segs = [c]
+        print(c.summary())
+        c.to_csv(args.out)
     print(f"wrote {args.out}")
     if args.json:
         from ..cli import write_json
 
         write_json(args.json, {"model": c.model, "params": list(c.params), "event": c.event,
-                               "held": c.held, "limit": c.limit, "status": list(c.status),
-                               "events": c.events})
+                               "segments": [{"limit": s.limit, "held": s.held,
+                                             "status": list(s.status), "events": s.events}
+                                            for s in segs]})
         print(f"wrote {args.json}")
     if args.plot:
         from ..plot.curves import curve_plot
 
-        curve_plot(c, args.plot, units={k: model.params[k].unit for k in params})
+        curve_plot(segs, args.plot, units={k: model.params[k].unit for k in params})
         print(f"wrote {args.plot}")
     return 0
+
+
+def _segments_csv(segs, path) -> None:
+    """The segments of a reachable-set boundary in one CSV: ``segment``, ``limit``,
+    ``on_boundary`` and the union of the segments' columns (blank where absent)."""
+    import csv
+
+    cols = []
+    for s in segs:
+        for k in (*s.values, *s.extra_columns):
+            if k not in cols:
+                cols.append(k)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["segment", "limit", *cols])
+        for j, s in enumerate(segs):
+            allc = {**s.values, **s.extra_columns}
+            for i in range(s.n_points):
+                w.writerow([j, s.limit] + [repr(float(allc[k][i])) if k in allc else ""
+                                           for k in cols])
 
 
 def cmd_sensitivity(args) -> int:
@@ -150,6 +182,10 @@ def register(sub) -> None:
                    help="range of the second parameter along the curve")
     b.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="fix a parameter (also the curve's start point)")
+    b.add_argument("--all-limits", action="store_true",
+                   help="the whole boundary of the reachable set: from every corner where "
+                   "another limit (a declared constraint, or the throttle) starts to bind, "
+                   "trace that limit too (CSV: segment, limit, on_boundary columns)")
     b.add_argument("--out", required=True, help="CSV: one row per curve point")
     b.add_argument("--json", help="also write the curve's events and statuses as JSON")
     b.add_argument("--plot", help="PNG of the curve with its special points")

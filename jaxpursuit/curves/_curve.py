@@ -25,7 +25,7 @@ from ._conditions import EventSpec, lyapunov1, omega2
 from ._conditions import field as event_field
 
 __all__ = ["Curve", "CurveError", "locate_event", "event_curve", "boundary", "curve_problem",
-           "parse_event"]
+           "parse_event", "reachable_boundary"]
 
 #: the detectors a curve runs: its own turning points (and cusps), branch points, and the
 #: level events (codimension-two tests, limits, user levels); no spectra of the augmented
@@ -404,20 +404,17 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
         e0 = min(limits, key=lambda e: abs(math.log(e[p1] / fixed_all[p1]))
                  if is_log(model.params[p1]) else abs(e[p1] - fixed_all[p1]))
         x = np.array([e0["state"][s] for s in model.states])
-        free_vals = {p1: e0[p1]}
-        if e0["kind"] in model.constraints:
-            limit = e0["kind"]
-            frees = (branch, p1)
-            free_vals[branch] = e0[branch]
-            from ..branch import Level
-
-            extra = (Level(limit, model.constraints[limit]),)
-        else:
-            limit = "thrust" if branch == "eta" else f"{branch}={hold:g}"
-            held = {branch: float(hold)}
-            fixed[branch] = float(hold)
+        limit = e0["kind"] if e0["kind"] in model.constraints else "thrust"
+        return _limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
+                            {p1: e0[p1], branch: e0[branch]}, fixed, fixed_all[p2], lo, hi,
+                            settings, tuple(levels))
     prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, tuple(levels), x,
                                         free_vals, fixed, fixed_all[p2], lo, hi, settings)
+    return _make_curve(model, spec, prob, aug, B, logs, frees, (p1, p2), fixed, held, limit)
+
+
+def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, limit):
+    p1, p2 = params
     rest = {k: v for k, v in fixed.items() if k not in (*frees, p2)}
     values, evs = _collect(model, spec, prob, aug, B, logs, frees, p2, rest, (p1, p2))
     for k, v in held.items():
@@ -426,6 +423,32 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
     cur = Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
                 held=held, status=status, events=evs, limit=limit)
     cur.extra_columns = _extra_columns(model, spec, values, rest, frees, p2)
+    cur._fixed = rest
+    return cur
+
+
+def _limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo, hi,
+                 settings, levels=()):
+    """The curve in ``params`` on which engagement meets ``limit``: ``"thrust"`` (the
+    branch parameter held at ``hold``) or a declared constraint (its margin zero at the
+    engagement point, the branch parameter free; where it reaches ``hold`` is a level)."""
+    from ..branch import Level
+
+    p1, p2 = params
+    fixed = dict(fixed)
+    if limit == "thrust":
+        frees, extra, held = (p1,), (), {branch: float(hold)}
+        fixed[branch] = float(hold)
+        free_vals = {p1: vals[p1]}
+    else:
+        frees, extra, held = (branch, p1), (Level(limit, model.constraints[limit]),), {}
+        free_vals = {p1: vals[p1], branch: vals[branch]}
+        levels = tuple(levels) + (f"{branch}={hold!r}",)
+    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, levels, x, free_vals,
+                                        fixed, c0, lo, hi, settings)
+    cur = _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held,
+                      "thrust" if limit == "thrust" and branch == "eta" else limit)
+    cur._branch, cur._hold = branch, float(hold)
     return cur
 
 
@@ -461,3 +484,77 @@ def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=No
 
 
 _ = (STATUS, ModelError)
+
+
+def _on_boundary(model, cur, branch, hold, tol=1e-9):
+    """Per point of a limit curve: whether every other limit holds there (the point is on
+    the boundary of the reachable set, not beyond a corner)."""
+    q = {k: jnp.asarray(v, jnp.float64) for k, v in model.parameters(cur._fixed).items()}
+    n = cur.n_points
+    cols = {k: jnp.asarray(v) for k, v in cur.values.items() if k in model.params}
+    X = jnp.asarray(np.stack([cur.values[s] for s in model.states], axis=1))
+
+    def one(x, pv):
+        qq = dict(q)
+        qq.update(pv)
+        ms = [jnp.asarray(fn(x, qq), jnp.float64) for c, fn in model.constraints.items()
+              if c != cur.limit]
+        m = jnp.min(jnp.stack(ms)) if ms else jnp.inf
+        return (m >= -tol) & (qq[branch] <= hold * (1 + tol) + tol)
+
+    if n == 0:
+        return np.zeros(0, bool)
+    return np.asarray(jax.jit(jax.vmap(one))(X, cols))
+
+
+def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=None,
+                       stop=None, available=1.0, at=None, range=None, settings=None,
+                       max_segments=8):
+    """The whole boundary of the reachable engagement set in ``params``: the curve of
+    :func:`boundary`, then from every corner (where another limit starts to bind) the curve
+    of that limit, until no new corner is met.
+
+    Returns:
+        a list of :class:`Curve` segments; each has ``limit`` and, in ``extra_columns``,
+        ``on_boundary`` (1 where every other limit holds: the part that bounds the set).
+    """
+    model = get_model(model)
+    first = boundary(model, params, param=param, engage=engage, start=start, stop=stop,
+                     available=available, at=at, range=range, settings=settings)
+    p1, p2 = params
+    spec_start = 1e-3 * available if start is None else start
+    spec_stop = available if stop is None else stop
+    fixed_all = {k: float(v) for k, v in model.parameters(at or {}).items()}
+    spec, _, _ = locate_event(model, engage, param, spec_start, spec_stop,
+                              {k: v for k, v in fixed_all.items() if k != param})
+    lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
+    settings = settings or curve_settings()
+    segs = [first]
+    hold_name = f"{param}={available!r}"
+    queue = [(first, e) for e in first.events]
+    while queue and len(segs) < max_segments:
+        seg, e = queue.pop(0)
+        if e["kind"] in model.constraints and e["kind"] != seg.limit:
+            new = e["kind"]
+        elif e["kind"] == hold_name and seg.limit != "thrust":
+            new = "thrust"
+        else:
+            continue
+        if any(s.limit == new and any(all(abs(f[k] - e[k]) <= 1e-7 * abs(e[k]) for k in params)
+                                      for f in s.events) for s in segs):
+            continue  # that limit's curve through this corner is traced already
+        if not lo < e[p2] < hi:
+            continue
+        x = np.array([e["state"][s] for s in model.states])
+        vals = {p1: e[p1], param: e.get(param, available)}
+        try:
+            cur = _limit_curve(model, spec, new, params, param, available, x, vals,
+                               fixed_all, e[p2], lo, hi, settings)
+        except Exception as err:  # a corner that cannot be continued: reported, not fatal
+            seg.events.append({**e, "kind": f"{e['kind']} (not continued: {err})"})
+            continue
+        segs.append(cur)
+        queue += [(cur, ev) for ev in cur.events]
+    for s in segs:
+        s.extra_columns["on_boundary"] = _on_boundary(model, s, param, available).astype(int)
+    return segs

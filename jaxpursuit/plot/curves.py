@@ -39,12 +39,21 @@ def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
     seen = set()
     for c in curves:
         lab = c.event + (f" ({c.limit})" if c.limit else "")
-        ax.plot(c.values[p1], c.values[p2], "-", lw=1.6, label=lab)
+        on = c.extra_columns.get("on_boundary")
+        if on is None:
+            ax.plot(c.values[p1], c.values[p2], "-", lw=1.6, label=lab)
+        else:  # a segment of the reachable set's boundary: solid where it bounds the set
+            (ln,) = ax.plot(c.values[p1], np.where(on == 1, c.values[p2], np.nan), "-", lw=2.0,
+                            label=c.limit)
+            ax.plot(c.values[p1], np.where(on == 1, np.nan, c.values[p2]), ":", lw=1.0,
+                    color=ln.get_color())
         for e in c.events:
             m, col = _MARK.get(e["kind"], ("*", "tab:orange"))
+            name = (e["kind"].replace("_", " ") if e["kind"] in _MARK
+                    else "limit changes (corner)")
             ax.plot(e[p1], e[p2], m, color=col, ms=8, mfc="none" if m != "x" else None,
-                    mew=1.6, label=None if e["kind"] in seen else e["kind"].replace("_", " "))
-            seen.add(e["kind"])
+                    mew=1.6, label=None if name in seen else name)
+            seen.add(name)
     for name, setter in ((p1, ax.set_xscale), (p2, ax.set_yscale)):
         v = np.concatenate([c.values[name] for c in curves])
         lg = (np.all(v > 0) and v.max() / v.min() > 10) if log is None else log
