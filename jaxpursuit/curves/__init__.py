@@ -12,6 +12,7 @@ All of it runs on the one compiled continuation engine: a curve is a branch of t
 augmented system ``[f; g]`` (see :mod:`jaxpursuit.curves._augmented`).
 """
 
+from ._agree import boundary_agreement, boundary_for_sweep
 from ._conditions import EventSpec, lyapunov1
 from ._curve import (
     Curve,
@@ -31,6 +32,8 @@ __all__ = [
     "CurveError",
     "EventSpec",
     "boundary",
+    "boundary_agreement",
+    "boundary_for_sweep",
     "curve_problem",
     "curve_settings",
     "event_curve",

@@ -13,7 +13,7 @@ def _names(text, what):
 
     out = [s.strip() for s in (text or "").split(",") if s.strip()]
     if not out:
-        raise ParseError(f"{what} needs at least one name")
+        raise ParseError(f"{what} needs at least one name, comma-separated (e.g. {what} a,omega)")
     return out
 
 
@@ -22,7 +22,8 @@ def _pairs(text, model):
 
     items = [s for s in (text or "").split(",") if s.strip()]
     if any("=" not in s for s in items):
-        raise ParseError(f"--at expects NAME=VALUE,NAME=VALUE, got {text!r}")
+        raise ParseError(f"--at expects NAME=VALUE,NAME=VALUE (e.g. --at a=150,omega=0.5), "
+                         f"got {text!r}")
     return parse_sets(items, model)
 
 
@@ -43,7 +44,8 @@ def cmd_boundary(args) -> int:
     model = get_model(args.model)
     params = _names(args.params, "--params")
     if len(params) != 2:
-        raise ParseError(f"--params takes two parameter names (the curve's plane), got {params}")
+        raise ParseError(f"--params takes two parameter names (the curve's plane, e.g. "
+                         f"--params a,omega), got {params}")
     for k in params:
         model.check_name(k)
     sets = parse_sets(args.set, model)
@@ -164,8 +166,12 @@ def register(sub) -> None:
         "the --set values. When --param is not one of --params, the curve follows the\n"
         "event at --param = --available (full thrust), or the declared constraint that\n"
         "binds first. Codimension-two points met on the way are refined and listed.",
+        description="Trace an event (by default the engagement: the minimal engaging\n"
+        "throttle reaching --available) as a curve in two parameters, by continuation of\n"
+        "the augmented system; with --all-limits, the whole boundary of the reachable set.",
     )
-    b.add_argument("--model", required=True)
+    b.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
     b.add_argument("--params", required=True, metavar="P1,P2", help="the curve's two parameters")
     b.add_argument("--from-event", default=None, metavar="EVENT",
                    help="fold, hopf, boundary or level:EXPR=VALUE (default: the model's "
@@ -179,7 +185,8 @@ def register(sub) -> None:
     b.add_argument("--available", type=float, default=1.0,
                    help="the value of --param held along the boundary (default 1)")
     b.add_argument("--range", default=None, metavar="P2=LO:HI",
-                   help="range of the second parameter along the curve")
+                   help="range of the second parameter along the curve (default: its allowed "
+                   "range, or start/100 to start*100 for a positive parameter)")
     b.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="fix a parameter (also the curve's start point)")
     b.add_argument("--all-limits", action="store_true",
@@ -199,15 +206,30 @@ def register(sub) -> None:
         "  jaxpursuit sensitivity --model paper3d --at a=150,omega=0.5 --wrt Tm,S,CD,m\n"
         "Derivatives by the implicit function theorem at the refined event, checked\n"
         "against central differences (printed beside them).",
+        description="Locate the engagement event (the minimal engaging throttle) at one\n"
+        "parameter point and print its derivative and elasticity with respect to each\n"
+        "model parameter.",
     )
-    s.add_argument("--model", required=True)
-    s.add_argument("--at", default="", metavar="A=V,B=W", help="the point (parameter values)")
-    s.add_argument("--wrt", default=None, metavar="P,Q", help="parameters (default: all)")
-    s.add_argument("--param", default=None, help="the throttle-like parameter (default eta)")
-    s.add_argument("--engage", default=None, help="the event (default: engagement)")
-    s.add_argument("--from", dest="start", type=float, default=None, help="branch start")
-    s.add_argument("--to", dest="stop", type=float, default=None, help="branch end")
-    s.add_argument("--available", type=float, default=1.0)
-    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="fix a parameter")
+    s.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    s.add_argument("--at", default="", metavar="A=V,B=W",
+                   help="the point: comma-separated parameter values (default: the model's "
+                   "defaults)")
+    s.add_argument("--wrt", default=None, metavar="P,Q",
+                   help="comma-separated parameters to differentiate by (default: all but "
+                   "--param)")
+    s.add_argument("--param", default=None,
+                   help="the branch (throttle-like) parameter (default eta)")
+    s.add_argument("--engage", default=None, metavar="EVENT",
+                   help="fold, hopf, boundary or level:EXPR=VALUE (default: the model's "
+                   "engagement condition)")
+    s.add_argument("--from", dest="start", type=float, default=None,
+                   help="branch start (default 1e-3 x available)")
+    s.add_argument("--to", dest="stop", type=float, default=None,
+                   help="branch end (default 10 x available, within the parameter's range)")
+    s.add_argument("--available", type=float, default=1.0,
+                   help="scales the default branch range (default 1: full thrust)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="fix a parameter (repeatable; --at takes precedence)")
     s.add_argument("--json", help="write the result as JSON")
     s.set_defaults(func=cmd_sensitivity)

@@ -187,7 +187,16 @@ def _null_complex(A):
 def lyapunov1(F, x):
     """The first Lyapunov coefficient of the Hopf point ``x`` of ``dx/dt = F(x)``
     (Kuznetsov, *Elements of Applied Bifurcation Theory*, Eq. 3.20): negative for a
-    supercritical Hopf bifurcation; NaN where there is no pair ``+- i omega``."""
+    supercritical Hopf bifurcation; NaN where there is no pair ``+- i omega``.
+
+    Arguments:
+        F: the vector field ``F(x) -> (n,)`` at fixed parameters (a pure JAX function,
+            differentiated three times).
+        x: the Hopf point, shape ``(n,)`` (an equilibrium with eigenvalues ``+- i omega``).
+
+    Returns:
+        ``l1``, a float64 scalar (``< 0``: supercritical, ``> 0``: subcritical).
+    """
     A = jax.jacfwd(F)(x)
     n = A.shape[0]
     w2 = omega2(A)

@@ -38,13 +38,30 @@ class CurveError(ValueError):
 
 
 def curve_settings() -> Settings:
-    """Default settings of a curve (steps in log coordinates for positive parameters)."""
+    """Default settings of a curve (steps in log coordinates for positive parameters).
+
+    Returns:
+        :class:`~jaxpursuit.branch.Settings` with ``max_steps=256``, ``max_events=16``,
+        ``ds=0.01``, ``ds_max=0.05`` (the rest at their defaults).
+    """
     return Settings(max_steps=256, max_events=16, ds=0.01, ds_max=0.05)
 
 
 def parse_event(model, text: str | None):
     """``(kind, level)`` from ``"fold"``, ``"hopf"``, ``"boundary"`` or ``"level:EXPR=V"``;
-    ``None`` is the model's engagement condition (its first level, else the boundary)."""
+    ``None`` is the model's engagement condition (its first level, else the boundary).
+
+    Arguments:
+        model: a :class:`~jaxpursuit.models.Model`.
+        text: ``"fold"``, ``"hopf"``, ``"boundary"`` (the singular line, for a model with
+            ``domain`` and ``f_regular``), ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``), or
+            ``None``.
+
+    Returns:
+        ``(kind, level)``: ``kind`` is ``"fold"``, ``"hopf"``, ``"boundary"`` or
+        ``"level"``; ``level`` is a :class:`~jaxpursuit.branch.Level` (``None`` for fold
+        and hopf). Raises :class:`CurveError` for other text.
+    """
     if text is None:
         from ..sweeps import engagement_condition
 
@@ -61,13 +78,26 @@ def parse_event(model, text: str | None):
         return "boundary", Level("boundary", model.domain)
     if text.startswith("level:"):
         return "level", parse_level(model, text[len("level:"):])
-    raise CurveError(f"event must be fold, hopf, boundary or level:EXPR=VALUE, got {text!r}")
+    raise CurveError(f"event must be fold, hopf, boundary or level:EXPR=VALUE (e.g. "
+                     f"level:k=1), got {text!r}")
 
 
 def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), levels=()):
     """The :class:`ContinuationProblem` whose branches are curves of ``spec``: unknowns the
     states and ``frees`` (one per condition: the event's and each of ``extra``), continued
     in ``cont``. Vmappable like any branch (a batch of curves is one lock-step batch).
+
+    Arguments:
+        model: a model or its name.
+        spec: the :class:`EventSpec` to follow.
+        frees: parameter names that become unknowns, one per condition (``1 + len(extra)``).
+        cont: the parameter continued along the curve.
+        logs: names among ``frees`` and ``cont`` continued in ``log`` (default: those whose
+            allowed range is positive).
+        extra: further conditions (:class:`~jaxpursuit.branch.Level`), e.g. a constraint
+            that binds.
+        levels: further level expressions (``"EXPR=VALUE"`` in the augmented model's names)
+            reported as events along the curve.
 
     Returns:
         ``(problem, augmented model)``.
@@ -469,6 +499,8 @@ def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=No
         available: the largest value of ``param`` (full thrust: 1).
         at: the other parameters and the start point of the curve.
         range: ``(lo, hi)`` of ``params[1]`` along the curve.
+        settings: continuation :class:`~jaxpursuit.branch.Settings` of the curve (default
+            :func:`curve_settings`).
 
     Returns:
         a :class:`Curve` (``limit``: ``thrust`` or the binding constraint).
@@ -513,6 +545,22 @@ def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None
     """The whole boundary of the reachable engagement set in ``params``: the curve of
     :func:`boundary`, then from every corner (where another limit starts to bind) the curve
     of that limit, until no new corner is met.
+
+    Arguments:
+        model: a model or its name.
+        params: the plane of the curves (default ``("a", "omega")``).
+        param: the branch parameter whose minimal engaging value is bounded (``eta``).
+        engage: the engagement event (default: the model's, see
+            :func:`jaxpursuit.sweeps.engagement_condition`).
+        start, stop: the branch range on which engagement is located (default
+            ``1e-3 * available`` to ``available``).
+        available: the largest value of ``param`` (full thrust: 1).
+        at: the other parameters and the start point of the first curve.
+        range: ``(lo, hi)`` of ``params[1]`` along the curves (default: a range around the
+            start value).
+        settings: continuation :class:`~jaxpursuit.branch.Settings` of each curve (default
+            :func:`curve_settings`).
+        max_segments: at most this many curves in all (the first included).
 
     Returns:
         a list of :class:`Curve` segments; each has ``limit`` and, in ``extra_columns``,

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 __all__ = ["register"]
 
 
@@ -85,8 +87,23 @@ def cmd_sweep(args) -> int:
         names = list(axes)
         if len(names) < 2:
             raise ParseError("--plot needs two grid axes")
-        reachable_heatmap(ds.isel({k: 0 for k in names[2:]}), args.plot, x=names[0],
-                          y=names[1])
+        sub = ds.isel({k: 0 for k in names[2:]})
+        lines = []
+        if args.boundary:
+            from ..curves import boundary_agreement, boundary_for_sweep
+
+            segs = boundary_for_sweep(sub, model, x=names[0], y=names[1])
+            for c in segs:
+                on = c.extra_columns.get("on_boundary")
+                yv = c.values[names[1]] if on is None else np.where(on == 1, c.values[names[1]],
+                                                                    np.nan)
+                lines.append((c.values[names[0]], yv, f"traced: {c.limit or c.event}"))
+            ag = boundary_agreement(sub, segs, x=names[0], y=names[1])
+            print(f"traced boundary ({len(segs)} segment(s)): {ag['bracketed']}/{ag['flips']} "
+                  f"feasibility flips of the grid bracketed by it, {ag['matched']}/"
+                  f"{ag['crossings']} of its crossings at a flip"
+                  + ("" if ag["agree"] else "  (DISAGREE: refine the grid or check)"))
+        reachable_heatmap(sub, args.plot, x=names[0], y=names[1], curves=lines)
         print(f"wrote {args.plot}")
     return 0
 
@@ -122,6 +139,9 @@ def register(sub) -> None:
     s.add_argument("--out", required=True, help="netCDF output (checkpoints in OUT.chunks/)")
     s.add_argument("--resume", action="store_true", help="continue a killed sweep")
     s.add_argument("--plot", help="heatmap PNG of the minimal engaging value")
+    s.add_argument("--boundary", action="store_true",
+                   help="with --plot: trace the engagement boundary as a curve over the "
+                   "grid (jaxpursuit boundary), draw it and check that it agrees with the grid")
     s.add_argument("--processes", type=int, default=1, metavar="N",
                    help="run on N local processes of one JAX cluster (loopback coordinator); "
                    "on a cluster start one process per host/GPU with JAXPURSUIT_* variables "
