@@ -12,15 +12,29 @@ __all__ = ["main", "parse_sets", "ParseError"]
 
 
 class ParseError(ValueError):
-    pass
+    """A command-line value that does not parse; :func:`main` prints it as ``error: ...``
+    and exits with status 2.
+
+    Arguments:
+        message: what was wrong and what to give instead.
+    """
 
 
 def parse_sets(items, model) -> dict:
-    """``["a=100", "omega=0.5"]`` -> ``{"a": 100.0, "omega": 0.5}``, names checked."""
+    """``["a=100", "omega=0.5"]`` -> ``{"a": 100.0, "omega": 0.5}``, names checked.
+
+    Arguments:
+        items: ``NAME=VALUE`` strings (the ``--set`` values; ``None`` for none).
+        model: the :class:`~jaxpursuit.models.Model` whose parameter names are allowed.
+
+    Returns:
+        dict name -> float. Raises :class:`ParseError` for text without ``=`` or a value
+        that is not a number, :class:`~jaxpursuit.models.ModelError` for an unknown name.
+    """
     out = {}
     for item in items or []:
         if "=" not in item:
-            raise ParseError(f"--set expects NAME=VALUE, got {item!r}")
+            raise ParseError(f"--set expects NAME=VALUE (e.g. --set a=100), got {item!r}")
         name, val = item.split("=", 1)
         name = name.strip()
         model.check_name(name)
@@ -132,10 +146,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jaxpursuit",
         description="Batch bifurcation and sweep engine for pursuit-evasion dynamics.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="run `jaxpursuit COMMAND --help` for a command's options and examples.\n"
+        "examples:\n"
+        "  jaxpursuit models\n"
+        "  jaxpursuit continue --model paper3d --param eta --from 0.3 --to 1 --out branch.csv\n"
+        "  jaxpursuit sweep --model paper3d --param eta --from 1e-6 --to 1 \\\n"
+        "      --grid a=10:3000:32 --grid omega=0.01:3:32 --log a,omega --out sweep.nc\n"
+        "Errors in the arguments print `error: ...` and exit with status 2.",
     )
     sub = p.add_subparsers(dest="command", required=True)
 
-    m = sub.add_parser("models", help="list the models with their parameters, defaults, units")
+    m = sub.add_parser(
+        "models",
+        help="list the models with their parameters, defaults, units",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="List every registered model: its states, parameters (default, unit,\n"
+        "meaning, allowed range), named parameter sets and constraints.",
+        epilog="example:\n"
+        "  jaxpursuit models\n"
+        "A model of your own is given to the other commands as --model FILE.py:NAME.",
+    )
     m.set_defaults(func=cmd_models)
 
     c = sub.add_parser(
@@ -148,10 +179,16 @@ def build_parser() -> argparse.ArgumentParser:
         "  jaxpursuit continue --model paper2d --param k --from -1 --to 1 --through-singular "
         "--out circle.csv --plot fig6.png\n"
         "  jaxpursuit continue --model paper3d --param eta --from 0.05 --to 1 "
-        "--set a=200 --set omega=0.5 --level r=0.5 --out b.csv",
+        "--set a=200 --set omega=0.5 --level r=0.5 --out b.csv\n"
+        "Exit status 2 when the branch cannot start (no equilibrium found at --from).",
+        description="Continue a branch of equilibria in one parameter (pseudo-arclength,\n"
+        "float64) and report its special points: folds, Hopf points, branch points,\n"
+        "stability and type changes, levels and the singular boundary.",
     )
-    c.add_argument("--model", required=True, help="model name (see `jaxpursuit models`)")
-    c.add_argument("--param", required=True, help="the continuation parameter")
+    c.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    c.add_argument("--param", required=True,
+                   help="the continuation parameter (one of the model's parameters)")
     c.add_argument("--from", dest="start", type=float, required=True,
                    help="parameter value at the start (the equilibrium there is found)")
     c.add_argument("--to", dest="stop", type=float, required=True,
@@ -159,7 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="fix another parameter (repeatable)")
     c.add_argument("--x0", action="append", metavar="STATE=VALUE",
-                   help="guess of the start state (default: closed form or model guess)")
+                   help="guess of the start state (repeatable; default: closed form or "
+                   "model guess)")
     c.add_argument("--level", action="append", metavar="EXPR=VALUE",
                    help="report where EXPR crosses VALUE, e.g. r=0.5 (repeatable; the "
                    "model's own levels such as k=1 are always watched)")
@@ -210,6 +248,15 @@ def _compilation_cache() -> None:
 
 
 def main(argv=None) -> int:
+    """Run the ``jaxpursuit`` command line.
+
+    Arguments:
+        argv: the arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns:
+        the exit status: 0 on success, 2 for an error in the arguments or the model
+        (printed as ``error: ...`` on stderr), or the command's own status.
+    """
     from .models import ModelError
 
     _compilation_cache()

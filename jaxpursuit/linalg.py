@@ -74,10 +74,28 @@ def solve_det(A, b):
 
 
 def solve(A, b):
+    """Solve ``A x = b`` for one right-hand side (:func:`solve_det` without the determinant).
+
+    Arguments:
+        A: ``(n, n)`` float64 matrix.
+        b: ``(n,)`` right-hand side.
+
+    Returns:
+        ``x``, shape ``(n,)``; a singular ``A`` gives non-finite entries (callers check).
+    """
     return solve_det(A, b)[0]
 
 
 def det(A):
+    """Determinant of a square matrix: closed forms for ``n <= 3``, unrolled elimination
+    with partial pivoting up to :data:`UNROLL_MAX`, ``jnp.linalg.det`` beyond.
+
+    Arguments:
+        A: ``(n, n)`` float64 matrix.
+
+    Returns:
+        ``det A``, a float64 scalar.
+    """
     n = A.shape[-1]
     if n == 1:
         return A[0, 0]
@@ -95,7 +113,15 @@ def det(A):
 
 
 def char_poly(J):
-    """Coefficients ``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``, for n <= 3."""
+    """Coefficients ``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``, for n <= 3.
+
+    Arguments:
+        J: ``(n, n)`` real matrix (a Jacobian), ``n`` = 1, 2 or 3.
+
+    Returns:
+        a tuple of ``n`` float64 scalars ``(c_{n-1}, ..., c_0)``, so that
+        ``det(lambda I - J) = lambda^n + c_{n-1} lambda^(n-1) + ... + c_0``.
+    """
     n = J.shape[-1]
     tr = jnp.trace(J)
     if n == 1:
@@ -109,7 +135,8 @@ def char_poly(J):
             + J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
         )
         return (-tr, m2, -det(J))
-    raise ValueError("char_poly is only unrolled for n <= 3")
+    raise ValueError(f"char_poly is only unrolled for n <= 3, got a {n}x{n} matrix; use "
+                     "eigvals(J) (LAPACK for n > 3) and build the polynomial from its roots")
 
 
 def _quadratic_roots(b, c, disc=None):
@@ -185,6 +212,13 @@ def eigvals(J):
 
     Closed forms for ``n <= 3`` (the quadratic with a cancellation-free discriminant; the
     cubic's largest real root, polished by Newton, then deflation), LAPACK beyond.
+
+    Arguments:
+        J: ``(n, n)`` real float64 matrix (a Jacobian).
+
+    Returns:
+        ``(n,)`` complex128 eigenvalues, sorted by decreasing real part, then decreasing
+        imaginary part (a complex pair comes as ``(a + bi, a - bi)``).
     """
     n = J.shape[-1]
     if n == 1:
@@ -209,7 +243,17 @@ def eigvals(J):
 def hopf_test(J, lam=None):
     """Product of ``lambda_i + lambda_j`` over ``i < j``: zero at a Hopf point (or a neutral
     saddle), changes sign when a complex pair crosses the imaginary axis. Real polynomial in
-    the entries of ``J`` for ``n <= 3``."""
+    the entries of ``J`` for ``n <= 3``.
+
+    Arguments:
+        J: ``(n, n)`` real matrix (a Jacobian).
+        lam: its eigenvalues, if already computed (used only for ``n > 3``; default:
+            :func:`eigvals` of ``J``).
+
+    Returns:
+        the float64 scalar ``prod_{i<j} (lambda_i + lambda_j)`` (``1`` for ``n = 1``,
+        ``trace J`` for ``n = 2``, ``c_0 - c_1 c_2`` for ``n = 3``).
+    """
     n = J.shape[-1]
     if n == 1:
         return jnp.ones((), J.dtype)
@@ -228,6 +272,14 @@ def discriminant(J, lam=None):
 
     Its sign is ``(-1)^(number of complex pairs)``: it changes sign where a complex pair
     becomes two real eigenvalues (a focus becomes a node). Polynomial in ``J`` for n <= 3.
+
+    Arguments:
+        J: ``(n, n)`` real matrix (a Jacobian).
+        lam: its eigenvalues, if already computed (used only for ``n > 3``; default:
+            :func:`eigvals` of ``J``).
+
+    Returns:
+        the discriminant, a float64 scalar (``1`` for ``n = 1``).
     """
     n = J.shape[-1]
     if n == 1:

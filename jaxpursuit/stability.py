@@ -23,6 +23,14 @@ CENTRE, NON_HYPERBOLIC, UNDEFINED = 6, 7, 8
 
 
 def type_name(code: int) -> str:
+    """Name of an equilibrium type code (as returned by :func:`classify`).
+
+    Arguments:
+        code: an integer index into :data:`TYPES`, ``0 .. len(TYPES) - 1``.
+
+    Returns:
+        the type's name, e.g. ``"stable focus"`` for ``1``.
+    """
     return TYPES[int(code)]
 
 

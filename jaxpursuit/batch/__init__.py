@@ -44,9 +44,20 @@ class GridError(ValueError):
 
 
 def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:
-    """``"a=LO:HI:N"`` (N points, linear or logarithmic) or ``"a=v1,v2,v3"``."""
+    """``"a=LO:HI:N"`` (N points, linear or logarithmic) or ``"a=v1,v2,v3"``.
+
+    Arguments:
+        text: one ``--grid`` item, ``NAME=LO:HI:N`` (``N >= 1`` points from ``LO`` to
+            ``HI``, both included) or ``NAME=V1,V2,...`` (the values as given).
+        log: space ``LO:HI:N`` logarithmically (``np.geomspace``; ``LO``, ``HI`` > 0).
+
+    Returns:
+        ``(name, values)``: the axis name and a 1-D float64 array. Raises
+        :class:`GridError` for text that does not parse.
+    """
     if "=" not in text:
-        raise GridError(f"grid axis {text!r} must be NAME=LO:HI:N or NAME=V1,V2,...")
+        raise GridError(f"grid axis {text!r} must be NAME=LO:HI:N or NAME=V1,V2,... "
+                        "(e.g. a=50:500:32 or eta=0.2,0.5,0.8)")
     name, spec = (s.strip() for s in text.split("=", 1))
     try:
         if ":" in spec:
@@ -66,7 +77,8 @@ def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:
     except ValueError as e:
         if isinstance(e, GridError):
             raise
-        raise GridError(f"cannot parse grid axis {text!r}: {e}") from None
+        raise GridError(f"cannot parse grid axis {text!r}: {e}; give NAME=LO:HI:N (numbers, "
+                        "N an integer) or NAME=V1,V2,...") from None
     return name, vals
 
 
@@ -85,16 +97,18 @@ class Grid:
         for name, vals in axes.items():
             v = np.atleast_1d(np.asarray(vals, dtype=np.float64))
             if v.ndim != 1 or v.size == 0:
-                raise GridError(f"grid axis {name!r} is empty")
+                raise GridError(f"grid axis {name!r} is empty: give it at least one value")
             if not np.all(np.isfinite(v)):
-                raise GridError(f"grid axis {name!r} has non-finite values")
+                raise GridError(f"grid axis {name!r} has non-finite values: give finite "
+                                "numbers only")
             if name in log and np.any(v <= 0):
                 raise GridError(f"grid axis {name!r} is logarithmic but has non-positive "
                                 f"values (min {v.min():g})")
             self.axes[name] = v
         unknown_log = set(log) - set(self.axes)
         if unknown_log:
-            raise GridError(f"--log names {sorted(unknown_log)} that are not grid axes")
+            raise GridError(f"--log names {sorted(unknown_log)} that are not grid axes; the "
+                            f"grid axes are: {', '.join(self.axes)}")
         self.log = tuple(log)
 
     @property
@@ -209,7 +223,15 @@ class ChunkStore:
 
 
 def missing_chunks(path) -> list[int] | None:
-    """The chunks a checkpoint directory still lacks (``None`` if it has no plan yet)."""
+    """The chunks a checkpoint directory still lacks (``None`` if it has no plan yet).
+
+    Arguments:
+        path: a checkpoint directory (``OUT.chunks/`` of a sweep written to ``OUT``).
+
+    Returns:
+        the sorted indices of the chunks without a ``chunk_NNNNNN.npz`` file (empty when the
+        run is complete), or ``None`` when the directory has no readable ``plan.json``.
+    """
     path = pathlib.Path(path)
     try:
         n = json.loads((path / "plan.json").read_text())["n_chunks"]
@@ -281,7 +303,7 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     if chunk < 1:
         raise GridError(f"--chunk must be at least 1, got {chunk}")
     if N == 0:
-        raise GridError("the grid has no points")
+        raise GridError("the grid has no points: give every axis at least one value")
     nproc, rank = _dist.process_count(), _dist.process_index()
     if nproc > 1 and store is None:
         raise GridError(f"a run on {nproc} processes needs a checkpoint store that all of "
@@ -359,5 +381,6 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
                     miss.append(i)
         if miss:
             raise IncompleteRun(f"[{tag}] chunks {_ranges(miss)} are missing from "
-                                f"{store.path}", miss)
+                                f"{store.path}: rerun with --resume (resume=True) to compute "
+                                "only these", miss)
     return {k: np.concatenate([parts[i][k] for i in range(n_chunks)]) for k in parts[0]}

@@ -38,7 +38,12 @@ _seq = itertools.count()
 
 class IncompleteRun(RuntimeError):
     """A multi-process run ended with chunks missing (a process died or timed out); the
-    finished chunks are in the store, and a run with ``resume=True`` computes the rest."""
+    finished chunks are in the store, and a run with ``resume=True`` computes the rest.
+
+    Arguments:
+        message: what happened and what to do (shown by ``str()``).
+        missing: the indices of the missing chunks (kept as ``.missing``).
+    """
 
     def __init__(self, message: str, missing: list[int]):
         super().__init__(message)
@@ -52,8 +57,17 @@ def _initialized() -> bool:
 
 
 def init_from_env() -> bool:
-    """Join the cluster described by the environment, if any (idempotent). Returns whether
-    this process runs as one of several."""
+    """Join the cluster described by the environment, if any (idempotent).
+
+    Reads ``JAXPURSUIT_COORDINATOR`` / ``JAXPURSUIT_NUM_PROCESSES`` /
+    ``JAXPURSUIT_PROCESS_ID``, or ``JAXPURSUIT_DISTRIBUTED`` (see the module docstring), and
+    calls :func:`jax.distributed.initialize` accordingly.
+
+    Returns:
+        whether this process runs as one of several (``True`` also when the JAX
+        distributed runtime was already initialized). Raises ``RuntimeError`` if the
+        variables are set but JAX already computed something in this process.
+    """
     if _initialized():
         return True
     coord, auto = os.environ.get(ENV_COORD), os.environ.get(ENV_AUTO, "").strip().lower()
@@ -73,7 +87,8 @@ def init_from_env() -> bool:
         try:
             n, i = int(os.environ[ENV_N]), int(os.environ[ENV_ID])
         except (KeyError, ValueError):
-            raise RuntimeError(f"{ENV_COORD} needs integer {ENV_N} and {ENV_ID}") from None
+            raise RuntimeError(f"{ENV_COORD} needs integer {ENV_N} and {ENV_ID}: set both "
+                               f"(e.g. {ENV_N}=2 {ENV_ID}=0), or unset {ENV_COORD}") from None
         jax.distributed.initialize(coord, n, i, cluster_detection_method="deactivate", **kw)
     else:
         method = None if auto in ("1", "auto", "yes", "on") else auto
@@ -82,17 +97,31 @@ def init_from_env() -> bool:
 
 
 def process_count() -> int:
+    """The number of processes of this run (joins the cluster first, :func:`init_from_env`).
+
+    Returns:
+        ``jax.process_count()``, ``1`` in a single-process run.
+    """
     init_from_env()
     return jax.process_count()
 
 
 def process_index() -> int:
+    """This process's index (joins the cluster first, :func:`init_from_env`).
+
+    Returns:
+        ``jax.process_index()``, ``0 .. process_count() - 1`` (``0`` in a single-process run).
+    """
     init_from_env()
     return jax.process_index()
 
 
 def is_main_process() -> bool:
-    """Process 0: the one that writes datasets (``True`` in a single-process run)."""
+    """Process 0: the one that writes datasets (``True`` in a single-process run).
+
+    Returns:
+        whether :func:`process_index` is 0.
+    """
     return process_index() == 0
 
 
@@ -105,7 +134,9 @@ def _client():
 
     c = distributed.global_state.client
     if c is None:
-        raise RuntimeError("the JAX distributed runtime is not initialized")
+        raise RuntimeError("the JAX distributed runtime is not initialized: set "
+                           f"{ENV_COORD} (or {ENV_AUTO}) before importing jaxpursuit, or call "
+                           "jax.distributed.initialize() first")
     return c
 
 

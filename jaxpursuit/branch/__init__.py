@@ -52,7 +52,18 @@ def _concrete(x) -> bool:
 
 def start_state(model: Model, p: dict, param: str | None = None, start=None):
     """A first guess of the equilibrium at ``p`` (with ``p[param] = start``): the model's
-    closed form where it exists and is finite, else the model's default guess."""
+    closed form where it exists and is finite, else the model's default guess.
+
+    Arguments:
+        model: a :class:`Model` (not a name).
+        p: its parameter values (name -> value, e.g. ``model.parameters(...)``).
+        param: the continuation parameter, if ``start`` overrides its value.
+        start: the value of ``param`` at which to guess (default: ``p[param]``).
+
+    Returns:
+        the guess, a float64 array of shape ``(model.n,)`` (it is not refined: see
+        :func:`find_equilibrium`).
+    """
     q = dict(p)
     if param is not None and start is not None:
         q[param] = jnp.asarray(start, jnp.float64)
@@ -66,8 +77,17 @@ def start_state(model: Model, p: dict, param: str | None = None, start=None):
 def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
     """Newton on ``f(x, p) = 0`` from ``x0`` (default: :func:`start_state`).
 
+    Arguments:
+        model: a model or its name.
+        params: parameter values (name -> value; the rest take their defaults).
+        x0: the starting state: a sequence of ``model.n`` values, or a dict state name ->
+            value (default: the model's closed form or guess, :func:`start_state`).
+        tol: converged when the Newton step is below ``tol (1 + |x|_inf)``.
+        max_iter: at most this many Newton iterations.
+
     Returns:
-        ``(x, converged)``.
+        ``(x, converged)``: the state, shape ``(model.n,)``, and a boolean (check it:
+        ``x`` is the last iterate either way).
     """
     model = get_model(model)
     p = model.parameters(params)

@@ -42,7 +42,8 @@ def _compile_side(text: str, names: set, where: str):
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as e:
-        raise ModelError(f"cannot parse level expression {where!r}: {e.msg}") from None
+        raise ModelError(f"cannot parse level expression {where!r}: {e.msg}; write it as "
+                         "EXPR=VALUE with Python arithmetic, e.g. r*cos(phi)=0.25") from None
     for node in ast.walk(tree):
         if isinstance(node, ast.Name) and node.id not in names and node.id not in _FUNCS:
             raise ModelError(
@@ -61,6 +62,16 @@ def parse_level(model: Model, spec) -> Level:
 
     ``EXPR`` and ``VALUE`` are expressions in the model's state and parameter names, e.g.
     ``"k=1"``, ``"r=0.5"``, ``"r*cos(phi)=0.25"``, ``"V=a*omega"``.
+
+    Arguments:
+        model: the :class:`Model` whose names the expression may use.
+        spec: ``"EXPR=VALUE"`` text (spaces ignored), a callable ``g(x, p) -> scalar``
+            (its ``__name__`` becomes the expression shown), or a :class:`Level`
+            (returned as it is).
+
+    Returns:
+        a :class:`Level` whose ``fn(x, p)`` is ``EXPR - VALUE``. Raises
+        :class:`~jaxpursuit.models.ModelError` for unknown names or malformed text.
     """
     if isinstance(spec, Level):
         return spec

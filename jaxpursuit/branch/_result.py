@@ -83,7 +83,8 @@ class Settings(eqx.Module):
                 raise ValueError(f"setting {name!r} = {v} is outside the allowed range {rng}")
         lo_, hi_ = val("ds_min"), val("ds_max")
         if lo_ is not None and hi_ is not None and lo_ > hi_:
-            raise ValueError(f"setting ds_min = {lo_} exceeds ds_max = {hi_}")
+            raise ValueError(f"setting ds_min = {lo_} exceeds ds_max = {hi_}; lower ds_min or "
+                             "raise ds_max")
         if self.max_steps < 3:
             raise ValueError(f"setting max_steps = {self.max_steps} must be at least 3")
         if self.max_events < 1:
@@ -119,6 +120,16 @@ _MESSAGES = (
 
 
 def status_message(code: int) -> str:
+    """What a branch status code means, as one line.
+
+    Arguments:
+        code: an integer index into :data:`STATUS`, ``0 .. len(STATUS) - 1`` (a
+            :attr:`Branch.status` or ``status_backward``).
+
+    Returns:
+        ``"name: explanation"``, e.g. ``"max_steps: used all max_steps points (raise
+        max_steps)"``.
+    """
     return f"{STATUS[int(code)]}: {_MESSAGES[int(code)]}"
 
 

@@ -50,7 +50,8 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
         states.
     """
     if len(frees) != 1 + len(extra):
-        raise ValueError(f"{len(frees)} free parameters for {1 + len(extra)} conditions")
+        raise ValueError(f"{len(frees)} free parameters for {1 + len(extra)} conditions: give "
+                         "one free parameter per condition (the event's and each of extra)")
     n = model.n
     F = field(model, spec)
     cname = coord_name(cont, cont in logs)

@@ -66,9 +66,11 @@ class EventSpec:
         if self.kind not in KINDS:
             raise ValueError(f"event kind must be one of {KINDS}, got {self.kind!r}")
         if self.kind in ("level", "touch") and self.level is None:
-            raise ValueError(f"a {self.kind} event needs its level")
+            raise ValueError(f"a {self.kind} event needs its level: give level= (a Level, "
+                             "e.g. parse_level(model, 'k=1'))")
         if self.kind == "touch" and self.branch is None:
-            raise ValueError("a touch event needs the branch parameter it is an extremum in")
+            raise ValueError("a touch event needs the branch parameter it is an extremum in: "
+                             "give branch= (e.g. branch='eta')")
 
     @property
     def label(self) -> str:

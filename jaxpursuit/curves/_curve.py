@@ -390,7 +390,8 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
     for k in (p1, p2):
         model.check_name(k)
     if p1 == p2:
-        raise CurveError(f"the two parameters of a curve must differ, got {p1!r} twice")
+        raise CurveError(f"the two parameters of a curve must differ, got {p1!r} twice; give "
+                         "two different parameters (e.g. a, omega)")
     branch = branch or p1
     model.check_name(branch)
     at = dict(at or {})
@@ -405,7 +406,8 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
     lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
     if not lo < fixed_all[p2] < hi:
         raise CurveError(f"the start value {p2} = {fixed_all[p2]:g} must lie inside the curve's "
-                         f"range ({lo:g}, {hi:g})")
+                         f"range ({lo:g}, {hi:g}); widen range= (--range) or start from "
+                         f"another {p2} (at=, --set)")
     held, limit, extra = {}, None, ()
     frees = (p1,)
     fixed = dict(fixed_all)

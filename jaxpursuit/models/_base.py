@@ -56,7 +56,16 @@ class Param:
 
 
 def positive(default: float, unit: str, description: str) -> Param:
-    """A strictly positive parameter."""
+    """A strictly positive parameter.
+
+    Arguments:
+        default: the value used when none is given (> 0).
+        unit: the unit as text (``"m"``, ``"-"`` for nondimensional).
+        description: what the parameter means, in a few words.
+
+    Returns:
+        a :class:`Param` with the open range ``(0, inf)``.
+    """
     return Param(default, unit, description, lower=0.0, lower_open=True)
 
 
@@ -128,13 +137,15 @@ class Model:
         self.params = {k: v if isinstance(v, Param) else Param(float(v)) for k, v in params.items()}
         clash = set(self.states) & set(self.params)
         if clash:
-            raise ModelError(f"names used both as state and parameter: {sorted(clash)}")
+            raise ModelError(f"names used both as state and parameter: {sorted(clash)}; "
+                             "rename one of them")
         self.domain = domain
         self.f_regular = f_regular
         self.equilibrium = equilibrium
         self.guess = tuple(guess) if guess is not None else (1.0,) * len(self.states)
         if len(self.guess) != len(self.states):
-            raise ModelError(f"guess has {len(self.guess)} values for {len(self.states)} states")
+            raise ModelError(f"guess has {len(self.guess)} values for {len(self.states)} states "
+                             f"{self.states}: give one value per state")
         self.state_units = tuple(state_units) if state_units else ("-",) * len(self.states)
         self.time = time
         self.description = description
@@ -146,10 +157,12 @@ class Model:
         for sname, vals in self.parameter_sets.items():
             for k in vals:
                 if k not in self.params:
-                    raise ModelError(f"parameter set {sname!r} names unknown parameter {k!r}")
+                    raise ModelError(f"parameter set {sname!r} names unknown parameter {k!r}; "
+                                     f"the parameters are: {', '.join(self.params)}")
         for s in self.periodic:
             if s not in self.states:
-                raise ModelError(f"periodic state {s!r} is not a state of model {name!r}")
+                raise ModelError(f"periodic state {s!r} is not a state of model {name!r}; "
+                                 f"its states are: {', '.join(self.states)}")
 
     # -- parameters ---------------------------------------------------------------------
     @property
@@ -224,7 +237,8 @@ class Model:
                 )
             missing = [s for s in self.states if s not in x]
             if missing:
-                raise ModelError(f"missing state value(s) {missing} for model {self.name!r}")
+                raise ModelError(f"missing state value(s) {missing} for model {self.name!r}: "
+                                 f"give a value for every state ({', '.join(self.states)})")
             x = jnp.stack(jnp.broadcast_arrays(*[jnp.asarray(x[s], dtype=jnp.float64)
                                                  for s in self.states]), axis=-1)
         arr = jnp.asarray(x, dtype=jnp.float64)

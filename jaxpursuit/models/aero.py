@@ -98,7 +98,15 @@ _ETA = Param(0.5, "-", "throttle T/Tm (thrust along the heading; < 0: reverse th
 # --- the aircraft as functions of (k, n) -----------------------------------------------------
 def groups(p) -> dict:
     """The nondimensional groups ``G = a w^2/g``, ``P = rho (a w)^2 S/(2W)``,
-    ``T_hat = Tm/W`` and the weight ``W = m g``."""
+    ``T_hat = Tm/W`` and the weight ``W = m g``.
+
+    Arguments:
+        p: parameter values (name -> float or array) with at least ``m`` (kg), ``g``
+            (m/s^2), ``a`` (m), ``omega`` (rad/s), ``rho`` (kg/m^3), ``S`` (m^2) and ``Tm`` (N).
+
+    Returns:
+        dict with ``G``, ``P``, ``T_hat`` (nondimensional) and ``W`` (N), broadcast like ``p``.
+    """
     W = p["m"] * p["g"]
     aw = p["a"] * p["omega"]
     return {"G": aw * p["omega"] / p["g"], "P": p["rho"] * aw**2 * p["S"] / (2.0 * W),
@@ -106,19 +114,49 @@ def groups(p) -> dict:
 
 
 def thrust_lapse(k, p):
-    """``tau = 1 + TL1 M + TL2 M^2``, ``M = |V| / a_sound`` (exactly 1 without lapse)."""
+    """``tau = 1 + TL1 M + TL2 M^2``, ``M = |V| / a_sound`` (exactly 1 without lapse).
+
+    Arguments:
+        k: speed ratio ``V / (a omega)`` (array; ``|k|`` is smoothed by ``eps_k``).
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``).
+
+    Returns:
+        the thrust lapse ``tau`` (array like ``k``).
+    """
     M = p["a"] * p["omega"] * jnp.sqrt(k * k + p["eps_k"] ** 2) / p["a_sound"]
     return 1.0 + p["TL1"] * M + p["TL2"] * M * M
 
 
 def load_factor(k, turn, p):
-    """``n = sqrt(1 + (G k turn)^2)`` for a turn at ``turn`` times the target's rate."""
+    """``n = sqrt(1 + (G k turn)^2)`` for a turn at ``turn`` times the target's rate.
+
+    Arguments:
+        k: speed ratio ``V / (a omega)``.
+        turn: the pursuer's turn rate over ``omega`` (``cos(phi) / r`` in pure pursuit,
+            ``1`` on the target's circle).
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``).
+
+    Returns:
+        the load factor ``n`` (lift over weight, >= 1).
+    """
     G = p["a"] * p["omega"] ** 2 / p["g"]
     return jnp.sqrt(1.0 + (G * k * turn) ** 2)
 
 
 def lift_coefficient(k, n, p):
-    """``C_L = n W / (q S) = n / (k^2 P)``."""
+    """``C_L = n W / (q S) = n / (k^2 P)``.
+
+    Arguments:
+        k: speed ratio ``V / (a omega)`` (non-zero).
+        n: load factor (see :func:`load_factor`).
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``).
+
+    Returns:
+        the lift coefficient ``C_L`` of that flight condition.
+    """
     return n / (k * k * groups(p)["P"])
 
 
@@ -130,7 +168,17 @@ def _smooth_sign(k, p):
 
 def drag_over_weight(k, n, p):
     """``D/W = sigma(k) [k^2 P C_D0 + K (n - k^2 P C_L0)^2 / (k^2 P)]`` (signed: opposes
-    motion where ``odd = 1``). Exactly ``k^2 P C_D0`` when ``K = 0``."""
+    motion where ``odd = 1``). Exactly ``k^2 P C_D0`` when ``K = 0``.
+
+    Arguments:
+        k: speed ratio ``V / (a omega)`` (non-zero where ``K > 0``).
+        n: load factor (see :func:`load_factor`).
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``).
+
+    Returns:
+        the drag over weight ``D/W`` (nondimensional, signed).
+    """
     P = groups(p)["P"]
     q = k * k * P  # q S / W
     K = p["K"]
@@ -140,7 +188,17 @@ def drag_over_weight(k, n, p):
 
 
 def speed_rate(k, n, p):
-    """``dk/dpsi = (eta tau T_hat - D/W) / G`` at load factor ``n``."""
+    """``dk/dpsi = (eta tau T_hat - D/W) / G`` at load factor ``n``.
+
+    Arguments:
+        k: speed ratio ``V / (a omega)``.
+        n: load factor (see :func:`load_factor`).
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``). ``eta`` is the throttle.
+
+    Returns:
+        ``dk/dpsi``, the rate of the speed ratio in the paper's time ``psi = omega t``.
+    """
     g = groups(p)
     return (p["eta"] * thrust_lapse(k, p) * g["T_hat"] - drag_over_weight(k, n, p)) / g["G"]
 
@@ -178,7 +236,16 @@ def _eq3d(p):
 
 def aero_constants(p) -> dict:
     """Derived values: the groups, the paper's ``C1 = T_hat/G`` and ``C2 = P C_D0/G``, and
-    the steady engagement (``eta_min``, ``n_req``, ``CL_req``) from the closed form."""
+    the steady engagement (``eta_min``, ``n_req``, ``CL_req``) from the closed form.
+
+    Arguments:
+        p: parameter values of ``aero3d`` (name -> float or array; e.g.
+            :func:`aircraft_values` plus ``eta``).
+
+    Returns:
+        dict with ``G``, ``P``, ``T_hat``, ``C1``, ``C2``, ``n_req``, ``CL_req`` and
+        ``eta_min`` (the ``derived`` values of model ``aero3d``).
+    """
     g = groups(p)
     n = load_factor(1.0, 1.0, p)
     return {"G": g["G"], "P": g["P"], "T_hat": g["T_hat"], "C1": g["T_hat"] / g["G"],
@@ -239,7 +306,15 @@ aero3d = Model(
 
 # --- closed forms (numpy, host side) ---------------------------------------------------------
 def aircraft_values(set_name: str = "F18-SA", **overrides) -> dict:
-    """The parameter values of a named set (plus overrides) as plain floats."""
+    """The parameter values of a named set (plus overrides) as plain floats.
+
+    Arguments:
+        set_name: a key of :data:`PARAMETER_SETS` (``"F18-SA"``, ``"textbook"``, ``"paper"``).
+        overrides: parameter name -> value, applied after the set (e.g. ``a=500.0``).
+
+    Returns:
+        dict name -> float for every parameter of ``aero3d`` (``eta`` at its default 0.5).
+    """
     p = {k: v.default for k, v in aero3d.params.items()}
     p.update(PARAMETER_SETS[set_name])
     p.update(overrides)
@@ -287,8 +362,18 @@ def thrust_boundary(a, p: dict | None = None, set_name: str = "textbook", availa
     of ``[rho a^2 S C_D0/2 + 2 K m^2/(rho S)] x^2 - eta Tm x + 2 K m^2 g^2/(rho a^2 S) = 0``
     (``x = omega^2``; symmetric polar, constant thrust). NaN where ``a < a_min``.
 
+    Arguments:
+        a: the target's circle radius (m; array).
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"textbook"``).
+        available: the throttle ``eta`` the pursuer has (``1``: full thrust).
+
     Returns:
-        ``(omega_lo, omega_hi)`` arrays.
+        ``(omega_lo, omega_hi)`` arrays (rad/s), shaped like ``a``.
+
+    Raises ``ValueError`` for a polar with ``CL0 != 0`` or a thrust lapse (use
+    :func:`boundary_curves`).
     """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     _symmetric(p)
@@ -305,7 +390,18 @@ def thrust_boundary(a, p: dict | None = None, set_name: str = "textbook", availa
 
 
 def a_min(p: dict | None = None, set_name: str = "textbook", available=1.0) -> float:
-    """The smallest sustainable radius ``4 K (W/S) / (rho g sqrt(T_hat^2 - 4 K C_D0))``."""
+    """The smallest sustainable radius ``4 K (W/S) / (rho g sqrt(T_hat^2 - 4 K C_D0))``.
+
+    Arguments:
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"textbook"``).
+        available: the throttle ``eta`` the pursuer has (``1``: full thrust).
+
+    Returns:
+        the radius ``a_min`` (m), a float (NaN when ``T_hat^2 < 4 K C_D0``). Symmetric polar
+        and constant thrust only (else ``ValueError``).
+    """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     _symmetric(p)
     W = p["m"] * p["g"]
@@ -315,7 +411,18 @@ def a_min(p: dict | None = None, set_name: str = "textbook", available=1.0) -> f
 
 
 def omega_max(p: dict | None = None, set_name: str = "textbook", available=1.0) -> float:
-    """The largest sustained turn rate ``g sqrt((rho/(W/S)) (T_hat/(2K) - sqrt(C_D0/K)))``."""
+    """The largest sustained turn rate ``g sqrt((rho/(W/S)) (T_hat/(2K) - sqrt(C_D0/K)))``.
+
+    Arguments:
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"textbook"``).
+        available: the throttle ``eta`` the pursuer has (``1``: full thrust).
+
+    Returns:
+        ``omega_max`` (rad/s), a float. Symmetric polar and constant thrust only (else
+        ``ValueError``).
+    """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     _symmetric(p)
     W = p["m"] * p["g"]
@@ -326,7 +433,16 @@ def omega_max(p: dict | None = None, set_name: str = "textbook", available=1.0) 
 
 def stall_a_min(p: dict | None = None, set_name: str = "F18-SA") -> float:
     """The stall curve exists for ``a > 2 (W/S) / (rho g C_Lmax)`` (below it no turn rate
-    lifts the weight at ``V = a w`` within ``C_Lmax``)."""
+    lifts the weight at ``V = a w`` within ``C_Lmax``).
+
+    Arguments:
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"F18-SA"``).
+
+    Returns:
+        the smallest radius of the stall curve (m), a float.
+    """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     return float(2.0 * p["m"] * p["g"] / p["S"] / (p["rho"] * p["g"] * p["CLmax"]))
 
@@ -334,7 +450,17 @@ def stall_a_min(p: dict | None = None, set_name: str = "F18-SA") -> float:
 def stall_boundary(a, p: dict | None = None, set_name: str = "F18-SA"):
     """The stall limit ``omega_stall(a)``: the steady turn needs ``C_L <= C_Lmax`` iff
     ``omega >= [(rho a^2 S C_Lmax/(2W))^2 - a^2/g^2]^(-1/4)`` (independent of the polar);
-    NaN for ``a <= 2 (W/S)/(rho g C_Lmax)``."""
+    NaN for ``a <= 2 (W/S)/(rho g C_Lmax)``.
+
+    Arguments:
+        a: the target's circle radius (m; array).
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"F18-SA"``).
+
+    Returns:
+        ``omega_stall`` (rad/s), an array shaped like ``a``.
+    """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     a = np.asarray(a, float)
     W = p["m"] * p["g"]
@@ -344,7 +470,17 @@ def stall_boundary(a, p: dict | None = None, set_name: str = "F18-SA"):
 
 
 def structure_boundary(a, p: dict | None = None, set_name: str = "F18-SA"):
-    """The structural limit ``omega <= sqrt(g sqrt(n_max^2 - 1) / a)``."""
+    """The structural limit ``omega <= sqrt(g sqrt(n_max^2 - 1) / a)``.
+
+    Arguments:
+        a: the target's circle radius (m; array, positive).
+        p: parameter values (name -> float or array; default: the set ``set_name``, see
+            :func:`aircraft_values`).
+        set_name: the parameter set used when ``p`` is not given (default ``"F18-SA"``).
+
+    Returns:
+        the largest turn rate the structure allows (rad/s), an array shaped like ``a``.
+    """
     p = _np_p(aircraft_values(set_name) if p is None else p)
     a = np.asarray(a, float)
     return np.sqrt(p["g"] * np.sqrt(p["n_max"] ** 2 - 1.0) / a)
@@ -381,6 +517,17 @@ def boundary_curves(a, set_name: str = "F18-SA", p: dict | None = None, availabl
 
     The thrust limit uses the quadratic closed form for a symmetric polar with constant
     thrust, else a bisection of the closed-form ``eta_min`` (``CL0 != 0`` or lapse).
+
+    Arguments:
+        a: radii of the target's circle (m; 1-D array).
+        set_name: the parameter set used when ``p`` is not given (default ``"F18-SA"``).
+        p: parameter values (name -> float; default: the set ``set_name``).
+        available: the throttle ``eta`` the pursuer has (``1``: full thrust).
+
+    Returns:
+        a list of ``(a, omega, label)``: ``omega`` (rad/s, NaN where the limit does not
+        exist) over ``a`` for the slow and fast side of the thrust limit, then stall and
+        structure when ``CLmax`` / ``n_max`` are below :data:`UNLIMITED`.
     """
     p = aircraft_values(set_name) if p is None else dict(p)
     a = np.asarray(a, float)

@@ -27,7 +27,17 @@ __all__ = ["deviated", "pronav", "deviated_equilibria"]
 
 def deviated_equilibria(k, delta):
     """Both equilibria ``(r, phi)`` of deviated pursuit (``+`` root first); NaN where
-    ``k cos(delta) > 1``. Returns ``((r_plus, phi_plus), (r_minus, phi_minus))``."""
+    ``k cos(delta) > 1``.
+
+    Arguments:
+        k: speed ratio ``V / (a omega)`` (float or array).
+        delta: the lead angle of the heading off the line of sight (rad; broadcasts with
+            ``k``).
+
+    Returns:
+        ``((r_plus, phi_plus), (r_minus, phi_minus))``: ``r = R/a`` and ``phi`` (rad) of the
+        two roots ``r = -k sin(delta) +- sqrt(1 - k^2 cos^2(delta))``.
+    """
     c, s = k * jnp.cos(delta), k * jnp.sin(delta)
     sq = jnp.sqrt(1.0 - c * c)
     out = []

@@ -57,7 +57,16 @@ def turn_rate_limit(k, p):
     """``W(k) = sqrt(n_lim^2 - 1) / (G |k|)``: the largest turn rate over ``omega`` at
     speed ratio ``k``, with ``n_lim = (n_max^-q + (k^2 P C_Lmax)^-q)^(-1/q)`` (a smooth
     minimum, below the true one by at most ``2^(-1/q)``) and a smooth positive part of
-    ``n_lim^2 - 1`` (no turn at all below 1 g of available lift)."""
+    ``n_lim^2 - 1`` (no turn at all below 1 g of available lift).
+
+    Arguments:
+        k: speed ratio ``V / (a omega)`` (array; ``|k|`` is smoothed by ``eps_k``).
+        p: parameter values of ``turnlimited`` (name -> float or array): the aircraft of
+            :mod:`.aero` plus ``Kg``, ``ff``, ``q_min``, ``eps_h``.
+
+    Returns:
+        ``W``, the turn-rate limit over ``omega`` (array like ``k``, > 0).
+    """
     g = groups(p)
     qn = p["q_min"]
     lift = k * k * g["P"] * p["CLmax"]
@@ -70,7 +79,18 @@ def turn_rate_limit(k, p):
 
 
 def turn_command(lam, eps, k, p):
-    """``u_hat = W tanh((ff lam - kappa sin(eps)) / W)`` (turn rate over ``omega``)."""
+    """``u_hat = W tanh((ff lam - kappa sin(eps)) / W)`` (turn rate over ``omega``).
+
+    Arguments:
+        lam: the line-of-sight rate over ``omega``.
+        eps: the look angle ``chi - gamma`` (rad).
+        k: speed ratio ``V / (a omega)`` (sets the limit ``W``, :func:`turn_rate_limit`).
+        p: parameter values of ``turnlimited`` (name -> float or array): the aircraft of
+            :mod:`.aero` plus ``Kg``, ``ff``, ``q_min``, ``eps_h``.
+
+    Returns:
+        ``u_hat``, the commanded turn rate over ``omega``, within ``(-W, W)``.
+    """
     W = turn_rate_limit(k, p)
     kappa = p["Kg"] / p["omega"]
     return W * jnp.tanh((p["ff"] * lam - kappa * jnp.sin(eps)) / W)
@@ -78,7 +98,17 @@ def turn_command(lam, eps, k, p):
 
 def steady_look_angle(k, p):
     """``sin(eps*) = (ff - W artanh(1/W)) / kappa`` at speed ratio ``k`` (NaN where the
-    pursuer cannot turn at the target's rate, ``W <= 1``)."""
+    pursuer cannot turn at the target's rate, ``W <= 1``).
+
+    Arguments:
+        k: speed ratio ``V / (a omega)``.
+        p: parameter values of ``turnlimited`` (name -> float or array): the aircraft of
+            :mod:`.aero` plus ``Kg``, ``ff``, ``q_min``, ``eps_h``.
+
+    Returns:
+        ``sin(eps*)`` of the deviated-pursuit equilibrium (array like ``k``; take
+        ``arcsin`` for the angle in rad).
+    """
     W = turn_rate_limit(k, p)
     kappa = p["Kg"] / p["omega"]
     return (p["ff"] - W * jnp.arctanh(1.0 / W)) / kappa

@@ -30,7 +30,18 @@ _ETA = Param(0.5, "-", "throttle T/Tm", lower=0.0)
 
 
 def constants(p) -> dict:
-    """The paper's ``C1 = Tm/(m a w^2)``, ``C2 = rho a S CD/(2m)`` and derived values."""
+    """The paper's ``C1 = Tm/(m a w^2)``, ``C2 = rho a S CD/(2m)`` and derived values.
+
+    Arguments:
+        p: parameter values (name -> float or array) with ``Tm`` (N), ``m`` (kg), ``a``
+            (m), ``omega`` (rad/s), ``rho`` (kg/m^3), ``S`` (m^2) and ``CD`` (e.g.
+            :data:`TABLE1` defaults, or ``model.parameters(...)`` of ``paper3d``).
+
+    Returns:
+        dict with ``C1``, ``C2``, ``eta_engage = C2/C1`` (the throttle of the steady
+        engagement), ``eta_focus_node = 0.8 C2/C1`` (the focus-node transition) and
+        ``V_max = sqrt(2 Tm / (rho S CD))`` (m/s), broadcast like ``p``.
+    """
     C1 = p["Tm"] / (p["m"] * p["a"] * p["omega"] ** 2)
     C2 = p["rho"] * p["a"] * p["S"] * p["CD"] / (2.0 * p["m"])
     V_max = jnp.sqrt(2.0 * p["Tm"] / (p["rho"] * p["S"] * p["CD"]))

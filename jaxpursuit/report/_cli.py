@@ -27,13 +27,14 @@ def register(sub) -> None:
         help="recompute the paper's figures and tables beside its numbers, and the "
         "reachable set",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Recompute every figure and table of Shekhawat & Sinha (Figs. 5-10, "
-        "Table 2) with this engine, side by side with the paper's printed numbers, plus the "
-        "reachable engagement set over (a, omega) that the paper leaves open. Writes PNGs, "
+        description="Recompute every figure and table of Shekhawat & Sinha (Figs. 5-10,\n"
+        "Table 2) with this engine, side by side with the paper's printed numbers, plus the\n"
+        "reachable engagement set over (a, omega) that the paper leaves open. Writes PNGs,\n"
         "table2.csv/.md, summary.json and a one-page report.md.",
         epilog="examples:\n"
         "  jaxpursuit reproduce                      # into results/paper/\n"
-        "  jaxpursuit reproduce --out /tmp/p --quick  # reduced resolution, same numbers",
+        "  jaxpursuit reproduce --out /tmp/p --quick  # reduced resolution, same numbers\n"
+        "Exit status 1 if the reachable-set step failed (the other outputs are written).",
     )
     p.add_argument("--out", default="results/paper", help="output folder (default "
                    "results/paper)")

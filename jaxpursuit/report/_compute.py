@@ -211,7 +211,9 @@ def table2_results(b, rows, eta_levels, trace_levels) -> list[dict]:
         e = ev.get(eta_levels[i].replace(" ", ""))
         if e is None:
             raise RuntimeError(f"no level event at {eta_levels[i]} on the Table 2 branch "
-                               f"({b.message})")
+                               f"({b.message}); the branch must pass this throttle: check "
+                               "that the Table 2 parameters and settings are unchanged, else "
+                               "report it as a bug")
         lam = _complex(e["eigenvalues"])
         speed, pair, det = split_eigenvalues(lam)
         cols = match_columns(lam, row["eigenvalues"])

@@ -63,7 +63,13 @@ class _Progress:
 
 
 def versions() -> dict:
-    """Versions of jaxpursuit, jax, diffrax and what else made the numbers."""
+    """Versions of jaxpursuit, jax, diffrax and what else made the numbers.
+
+    Returns:
+        dict name -> version string for jaxpursuit, jax, jaxlib, diffrax, equinox, numpy,
+        matplotlib and xarray (``None`` for a package that is not installed), plus
+        ``python`` and ``platform``.
+    """
     from importlib.metadata import PackageNotFoundError, version
 
     import jaxpursuit

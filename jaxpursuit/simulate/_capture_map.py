@@ -78,9 +78,11 @@ def capture_time_map(
 
     model = get_model(model)
     if model.domain is None:
-        raise ModelError(f"model {model.name!r} has no domain function: nothing to capture")
+        raise ModelError(f"model {model.name!r} has no domain function: nothing to capture; "
+                         "use a model with a distance (domain=), e.g. paper3d_rt")
     if r_capture is None:
-        raise ModelError("capture_time_map needs r_capture (the capture radius)")
+        raise ModelError("capture_time_map needs r_capture (the capture radius): give "
+                         "r_capture=, e.g. r_capture=1.0 (R <= 1 m for a real-time model)")
     if not grid:
         raise ModelError("empty grid: give at least one axis")
     schedules = dict(schedules or {})
@@ -91,10 +93,10 @@ def capture_time_map(
             if name in schedules:
                 raise ModelError(f"grid axis {name!r} is also scheduled; give one of them")
             if name in params:
-                raise ModelError(f"grid axis {name!r} is also given in params")
+                raise ModelError(f"grid axis {name!r} is also given in params; give one of them")
         elif name in model.states:
             if name in x0:
-                raise ModelError(f"grid axis {name!r} is also given in x0")
+                raise ModelError(f"grid axis {name!r} is also given in x0; give one of them")
         else:
             raise ModelError(
                 f"unknown grid axis {name!r} for model {model.name!r}: not a parameter "

@@ -16,7 +16,7 @@ def _pairs(items, what: str) -> dict:
     out = {}
     for item in items or []:
         if "=" not in item:
-            raise ValueError(f"{what} expects NAME=VALUE, got {item!r}")
+            raise ValueError(f"{what} expects NAME=VALUE (e.g. {what} k=0.5), got {item!r}")
         k, v = item.split("=", 1)
         try:
             out[k.strip()] = float(v)
@@ -44,7 +44,9 @@ def _real_time(model):
         return model
     name = model.name + "_rt"
     if name not in MODELS:
-        raise ValueError(f"model {model.name!r} has no real-time form (no model {name!r})")
+        raise ValueError(f"model {model.name!r} has no real-time form (no model {name!r}); "
+                         "drop --real-time, or give a real-time model with --model (see "
+                         "`jaxpursuit models`)")
     return MODELS[name]
 
 
@@ -63,7 +65,8 @@ def cmd_portrait(args) -> int:
     except ValueError:
         raise ValueError(f"--starts expects NXxNY such as 9x7, got {args.starts!r}") from None
     if nx < 1 or ny < 1 or args.field < 2:
-        raise ValueError("--starts needs at least 1x1 start points and --field at least 2")
+        raise ValueError(f"--starts needs at least 1x1 start points and --field at least 2, "
+                         f"got --starts {args.starts} --field {args.field}")
     _progress(f"phase portrait of {model.name} (compiling...)")
     data = portrait_data(
         model, sets, axes=axes, xlim=_range(args.xlim, "--xlim"),
@@ -106,7 +109,8 @@ def cmd_simulate(args) -> int:
     for text in args.throttle or []:
         name, sched = parse_schedule(text, model, sets)
         if name in schedules:
-            raise ModelError(f"parameter {name!r} is scheduled twice")
+            raise ModelError(f"parameter {name!r} is scheduled twice: give one --throttle per "
+                             "parameter (use steps:NAME=V1@T1,V2@T2 for several changes)")
         schedules[name] = sched
     for name in schedules:
         sets.pop(name, None)  # its --set value was the schedule's value before the change
@@ -122,7 +126,8 @@ def cmd_simulate(args) -> int:
             raise ModelError(f"{e} (missing --x0 for some states)") from None
     if args.until_capture is not None and args.until_capture < 0:
         raise ModelError(f"--until-capture (the capture radius) must be >= 0, got "
-                         f"{args.until_capture}")
+                         f"{args.until_capture}; e.g. --until-capture 1 (R <= 1 m in real "
+                         "time)")
     if args.n_save < 2:
         raise ModelError(f"--n-save must be at least 2, got {args.n_save}")
     _progress(f"simulating {model.name} (compiling...)")
@@ -165,8 +170,8 @@ def register(sub) -> None:
         "portrait",
         help="phase portrait: direction field, trajectories, typed equilibria (Fig. 5)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Draw a phase portrait in the style of the paper's Fig. 5: the direction "
-        "field, an ensemble of trajectories forwards and backwards in time from a grid of "
+        description="Draw a phase portrait in the style of the paper's Fig. 5: the direction\n"
+        "field, an ensemble of trajectories forwards and backwards in time from a grid of\n"
         "start points, and the equilibria in the window marked with their type.",
         epilog="examples:\n"
         "  jaxpursuit portrait --model paper2d --set k=0.5 --out fig5a.png\n"
@@ -175,7 +180,8 @@ def register(sub) -> None:
         "  jaxpursuit portrait --model paper3d --set eta=0.5 --axes r,phi --x0 k=0.5 "
         "--out p3.png",
     )
-    p.add_argument("--model", required=True, help="model name (see `jaxpursuit models`)")
+    p.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="set a parameter (repeatable)")
     p.add_argument("--real-time", action="store_true",
@@ -202,9 +208,9 @@ def register(sub) -> None:
         "simulate",
         help="time history of one trajectory with throttle schedules and capture (Figs. 9-10)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Integrate one trajectory (diffrax, adaptive, float64) and write its time "
-        "history: the time, each state, each state's rate (dVdt is the pursuer's "
-        "acceleration) and each scheduled parameter. Without --x0 the pursuer starts at "
+        description="Integrate one trajectory (diffrax, adaptive, float64) and write its time\n"
+        "history: the time, each state, each state's rate (dVdt is the pursuer's\n"
+        "acceleration) and each scheduled parameter. Without --x0 the pursuer starts at\n"
         "the pond centre at rest (R = a, phi = 0, V = 0).",
         epilog="throttle schedules (any parameter NAME):\n"
         "  step:t=10,eta=0.66[,from=0]        step at t (from: value before; default the\n"
@@ -224,7 +230,8 @@ def register(sub) -> None:
         "--stop-when 'V=a*omega' --out v.csv\n"
         "  jaxpursuit simulate --model paper2d --set k=1.5 --until-capture 1e-8 --out c.csv",
     )
-    s.add_argument("--model", required=True, help="model name (see `jaxpursuit models`)")
+    s.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="set a parameter (repeatable)")
     s.add_argument("--throttle", "--schedule", action="append", metavar="SPEC",

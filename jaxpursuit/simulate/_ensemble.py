@@ -42,7 +42,16 @@ SOLVERS = {
 
 
 def get_solver(solver) -> diffrax.AbstractSolver:
-    """A diffrax solver from a name (``"tsit5"``, ``"dopri8"``, ...) or a solver object."""
+    """A diffrax solver from a name (``"tsit5"``, ``"dopri8"``, ...) or a solver object.
+
+    Arguments:
+        solver: a key of :data:`SOLVERS` (case-insensitive), a ``diffrax.AbstractSolver``
+            instance (returned as it is), or ``None`` (``Tsit5``).
+
+    Returns:
+        a ``diffrax.AbstractSolver``. Raises :class:`~jaxpursuit.models.ModelError` for an
+        unknown name.
+    """
     if solver is None:
         return diffrax.Tsit5()
     if isinstance(solver, str):
@@ -53,7 +62,8 @@ def get_solver(solver) -> diffrax.AbstractSolver:
                 f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}"
             ) from None
     if not isinstance(solver, diffrax.AbstractSolver):
-        raise ModelError(f"solver must be a name or a diffrax solver, got {solver!r}")
+        raise ModelError(f"solver must be a name ({', '.join(SOLVERS)}) or a diffrax solver "
+                         f"instance such as diffrax.Tsit5(), got {solver!r}")
     return solver
 
 
@@ -236,9 +246,10 @@ def _initial_states(model: Model, x0) -> np.ndarray:
             f"states {model.states}, got {x.shape}"
         )
     if x.shape[0] == 0:
-        raise ModelError("empty ensemble: no initial states given")
+        raise ModelError("empty ensemble: no initial states given; give x0 with at least one "
+                         "row (shape (N, n), N >= 1)")
     if not np.all(np.isfinite(x)):
-        raise ModelError("initial states must be finite")
+        raise ModelError("initial states must be finite: x0 has NaN or infinite entries")
     return x
 
 
@@ -249,7 +260,8 @@ def _batch_size(x: np.ndarray, p: dict, schedules: Mapping) -> int:
             raise ModelError(f"parameter {k!r}: give a scalar or a 1-D batch, got shape {v.shape}")
         if v.ndim == 1:
             if v.shape[0] == 0:
-                raise ModelError(f"parameter {k!r}: empty batch")
+                raise ModelError(f"parameter {k!r}: empty batch; give a scalar or at least one "
+                                 "value")
             sizes[f"parameter {k!r}"] = v.shape[0]
     for k, s in schedules.items():
         if s.batched:
@@ -258,6 +270,7 @@ def _batch_size(x: np.ndarray, p: dict, schedules: Mapping) -> int:
     if len(distinct) > 1:
         raise ModelError(
             "batch sizes differ: " + ", ".join(f"{k} has {v}" for k, v in sizes.items())
+            + "; give every batched input the same length N (or a scalar, shared by all lanes)"
         )
     return distinct.pop() if distinct else 1
 
@@ -374,7 +387,8 @@ def ensemble(
             raise ModelError(f"save_ts must lie in [{lo_t:g}, {hi_t:g}] (between t0 and t1)")
         step_sign = np.sign(t1 - t0) or 1.0
         if np.any(np.diff(tsn) * step_sign < 0):
-            raise ModelError("save_ts must be ordered in the direction of integration")
+            raise ModelError("save_ts must be ordered in the direction of integration "
+                             "(increasing when t1 > t0, decreasing when t1 < t0)")
     cfg = _Config(
         model=model,
         solver=get_solver(solver),

@@ -49,12 +49,27 @@ _MESSAGES = {
 
 
 def status_name(code: int) -> str:
-    """The readable name of a status code (``0 -> "finished"``)."""
+    """The readable name of a status code (``0 -> "finished"``).
+
+    Arguments:
+        code: an ensemble lane's status, an integer index into :data:`STATUS` (0 .. 5).
+
+    Returns:
+        the name: ``"finished"``, ``"captured"``, ``"left domain"``, ``"event"``,
+        ``"max steps"`` or ``"failed"``.
+    """
     return STATUS[int(code)]
 
 
 def status_message(code: int) -> str:
-    """A sentence explaining a status code."""
+    """A sentence explaining a status code.
+
+    Arguments:
+        code: an ensemble lane's status, an integer index into :data:`STATUS` (0 .. 5).
+
+    Returns:
+        what the status means (e.g. ``"reached the end time"`` for ``0``).
+    """
     return _MESSAGES[int(code)]
 
 
@@ -199,7 +214,8 @@ class EventSpec(eqx.Module):
 def make_spec(model: Model, r_capture, bounds_idx: Sequence[int], conditions) -> EventSpec:
     if r_capture is not None and model.domain is None:
         raise ModelError(
-            f"model {model.name!r} has no domain function, so it has no distance to capture at"
+            f"model {model.name!r} has no domain function, so it has no distance to capture at;"
+            " leave out r_capture (--until-capture), or stop with a condition instead"
         )
     return EventSpec(
         capture=r_capture is not None,

@@ -19,7 +19,15 @@ __all__ = ["History", "simulate", "inertial_frame", "default_t1"]
 
 
 def default_t1(model: Model) -> float:
-    """A default end time: 300 s for real-time models, ``psi = 50`` otherwise."""
+    """A default end time: 300 s for real-time models, ``psi = 50`` otherwise.
+
+    Arguments:
+        model: a :class:`~jaxpursuit.models.Model`; its ``time`` (``"t"`` in seconds, or
+            the paper's ``"psi" = omega t``) picks the default.
+
+    Returns:
+        the end time, a float in the model's time unit.
+    """
     return 300.0 if model.time == "t" else 50.0
 
 
@@ -147,7 +155,8 @@ def simulate(
         max_steps=max_steps,
     )
     if len(e) != 1:
-        raise ModelError(f"simulate integrates one trajectory; got a batch of {len(e)}")
+        raise ModelError(f"simulate integrates one trajectory; got a batch of {len(e)}: give "
+                         "one initial state and scalar parameters, or use ensemble() for a batch")
     ts = np.asarray(e.ts)
     ys = np.asarray(e.ys[0])
     tf, xf = float(e.t_final[0]), np.asarray(e.x_final[0])

@@ -13,20 +13,30 @@ __all__ = ["grid_states", "random_states", "centre_state", "product_grid", "axis
 
 def axis_values(name: str, spec) -> np.ndarray:
     """The values of one grid axis: ``(lo, hi, n)`` (``n`` points, ends included) or an
-    explicit 1-D sequence. Empty or non-finite axes raise ``ModelError`` naming the axis."""
+    explicit 1-D sequence. Empty or non-finite axes raise ``ModelError`` naming the axis.
+
+    Arguments:
+        name: the axis name (used in error messages).
+        spec: a tuple ``(lo, hi, n)`` with integer ``n >= 1`` (``np.linspace(lo, hi, n)``),
+            or a scalar or 1-D sequence of values.
+
+    Returns:
+        the axis values, a 1-D float64 array.
+    """
     if isinstance(spec, tuple) and len(spec) == 3 and float(spec[2]).is_integer():
         lo, hi, n = float(spec[0]), float(spec[1]), int(spec[2])
         if n < 1:
-            raise ModelError(f"empty grid: axis {name!r} has {n} points")
+            raise ModelError(f"empty grid: axis {name!r} has {n} points; give (lo, hi, n) with "
+                             "n >= 1")
         vals = np.linspace(lo, hi, n)
     else:
         vals = np.atleast_1d(np.asarray(spec, dtype=float))
         if vals.ndim != 1:
             raise ModelError(f"grid axis {name!r} must be 1-D, got shape {vals.shape}")
     if vals.size == 0:
-        raise ModelError(f"empty grid: axis {name!r} has no values")
+        raise ModelError(f"empty grid: axis {name!r} has no values; give at least one")
     if not np.all(np.isfinite(vals)):
-        raise ModelError(f"grid axis {name!r} has non-finite values")
+        raise ModelError(f"grid axis {name!r} has non-finite values: give finite numbers only")
     return vals
 
 
@@ -40,7 +50,8 @@ def _fixed_values(model: Model, fixed: Mapping | None, varied) -> dict:
             )
     both = set(fixed) & set(varied)
     if both:
-        raise ModelError(f"state(s) {sorted(both)} are both fixed and varied")
+        raise ModelError(f"state(s) {sorted(both)} are both fixed and varied; give each state "
+                         "either a grid axis or a fixed value")
     missing = [s for s in model.states if s not in fixed and s not in varied]
     if missing:
         raise ModelError(
@@ -91,7 +102,8 @@ def random_states(
     if int(n) < 1:
         raise ModelError(f"random_states: need n >= 1 samples, got {n}")
     if not ranges:
-        raise ModelError("random_states: no state ranges given")
+        raise ModelError("random_states: no state ranges given; give ranges= state name -> "
+                         "(lo, hi), e.g. {'r': (0.1, 2.0)}")
     fixed_v = _fixed_values(model, fixed, ranges)
     rng = np.random.default_rng(seed)
     cols = {}

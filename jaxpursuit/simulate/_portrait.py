@@ -63,7 +63,16 @@ class PortraitData:
 
 def default_window(model: Model, name: str, p: Mapping) -> tuple[float, float]:
     """A default plotting range for a state: ``r`` in ``(0, 2]`` (``R`` in ``(0, 2a]``),
-    ``phi`` in ``[-pi, pi]``, ``k`` in ``[0, 1.5]`` (``V`` up to ``1.5 a omega``)."""
+    ``phi`` in ``[-pi, pi]``, ``k`` in ``[0, 1.5]`` (``V`` up to ``1.5 a omega``).
+
+    Arguments:
+        model: a :class:`~jaxpursuit.models.Model`.
+        name: one of its states.
+        p: its parameter values (``a`` and ``omega`` are used for ``R`` and ``V``).
+
+    Returns:
+        ``(lo, hi)`` in the state's unit; other states get their guess +- 1.
+    """
     if name == "r":
         return (0.0, 2.0)
     if name == "R":

@@ -32,6 +32,13 @@ def engagement_condition(model, engage: str | None):
 
     ``None`` takes the model's first level (``k=1`` for the paper's models), else the
     singular boundary; ``"boundary"`` or ``"level:EXPR=VALUE"`` choose explicitly.
+
+    Arguments:
+        model: a :class:`~jaxpursuit.models.Model`.
+        engage: ``None``, ``"boundary"`` or ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``).
+
+    Returns:
+        ``("level", "EXPR=VALUE")`` or ``("boundary", None)``.
     """
     if engage is None:
         return ("level", model.levels[0]) if model.levels else ("boundary", None)
@@ -39,7 +46,8 @@ def engagement_condition(model, engage: str | None):
         return ("boundary", None)
     if engage.startswith("level:"):
         return ("level", engage[len("level:"):])
-    raise GridError(f"engage must be 'boundary' or 'level:EXPR=VALUE', got {engage!r}")
+    raise GridError(f"engage must be 'boundary' or 'level:EXPR=VALUE', got {engage!r} "
+                    "(e.g. --engage level:k=1, or leave it out for the model's first level)")
 
 
 def _first(mask, values, fill=jnp.nan):
@@ -100,10 +108,12 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
             raise GridError(f"grid axis {name!r} is the continuation parameter; use "
                             "--record to sample it")
         if name in fixed:
-            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set")
+            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set; "
+                            "give one of them")
         model.check_value(name, grid.axes[name])
     if param in fixed:
-        raise GridError(f"parameter {param!r} is the continuation parameter, not --set")
+        raise GridError(f"parameter {param!r} is the continuation parameter, not --set: give "
+                        "its range with --from/--to (start=, stop=)")
     model.parameters(fixed)  # checks names and ranges
     rec = [] if record is None else [float(v) for v in np.atleast_1d(record)]
     kind, engage_expr = engagement_condition(model, engage)
