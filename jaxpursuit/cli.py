@@ -102,8 +102,13 @@ def cmd_continue(args) -> int:
     if args.x0:
         x0 = {}
         for item in args.x0:
+            if "=" not in item:
+                raise ParseError(f"--x0 expects STATE=VALUE (e.g. --x0 r=0.9), got {item!r}")
             k, v = item.split("=", 1)
-            x0[k.strip()] = float(v)
+            try:
+                x0[k.strip()] = float(v)
+            except ValueError:
+                raise ParseError(f"--x0 {k.strip()}: {v!r} is not a number") from None
     _progress(f"continuing {model.name} in {args.param} from {args.start:g} to {args.stop:g}"
               f"{' through the singular line' if args.through_singular else ''} (compiling...)")
     branch = continuation(

@@ -29,6 +29,18 @@ def f_regular(x, p):
     return dx.at[1].set(jnp.cos(x[1]) - x[0])
 
 
+def equilibrium(p):
+    """The closed-form equilibrium (a start point for continuation): k^2 solves the
+    quadratic eta C1 = C2 (1 + cM (k a w / a_sound)^2) k^2; r = sqrt(1 - k^2), sin phi = k."""
+    aw = p["a"] * p["omega"]
+    C1 = p["Tm"] / (p["m"] * p["a"] * p["omega"] ** 2)
+    C2 = p["rho"] * p["a"] * p["S"] * p["CD0"] / (2.0 * p["m"])
+    beta = p["cM"] * (aw / p["a_sound"]) ** 2
+    u = 2.0 * p["eta"] * C1 / (C2 + jnp.sqrt(C2**2 + 4.0 * C2 * beta * p["eta"] * C1))
+    k = jnp.sqrt(u)
+    return jnp.stack([jnp.sqrt(1.0 - u), jnp.arcsin(k), k])   # NaN past engagement (k > 1)
+
+
 MODEL = jp.Model(
     "dragrise", f, ("r", "phi", "k"),
     {"eta": jp.Param(0.5, "-", "throttle T/Tm", lower=0.0),
@@ -38,7 +50,8 @@ MODEL = jp.Model(
      "a_sound": jp.Param(340.29, "m/s", "speed of sound", lower=0.0, lower_open=True)},
     domain=lambda x, p: x[0],          # pure pursuit is singular at r = 0 (engagement)
     f_regular=f_regular,
-    guess=(0.99, 0.1, 0.1),            # start near the pond centre's slow equilibrium
+    equilibrium=equilibrium,           # start points for continuation (else: guess)
+    guess=(0.99, 0.01, 0.01),
     state_units=("-", "rad", "-"), time="psi",
     description="pure pursuit with Mach-dependent drag (README tour)",
     levels=("k=1",),                   # engagement: the speed ratio reaches 1

@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ._base import Model, Param, positive
+from ._base import Model, ModelError, Param, positive
 from .paper import TABLE1
 
 __all__ = [
@@ -315,6 +315,9 @@ def aircraft_values(set_name: str = "F18-SA", **overrides) -> dict:
     Returns:
         dict name -> float for every parameter of ``aero3d`` (``eta`` at its default 0.5).
     """
+    if set_name not in PARAMETER_SETS:
+        raise ModelError(f"unknown parameter set {set_name!r} of aero3d; choose one of "
+                         f"{', '.join(PARAMETER_SETS)}")
     p = {k: v.default for k, v in aero3d.params.items()}
     p.update(PARAMETER_SETS[set_name])
     p.update(overrides)

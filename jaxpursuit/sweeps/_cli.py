@@ -112,6 +112,10 @@ def register(sub) -> None:
     s = sub.add_parser(
         "sweep",
         help="continue a branch at every point of a parameter grid (reachable engagement set)",
+        description="Continue the branch in --param from --from to --to at every point of a\n"
+        "grid over model parameters (any number of --grid axes), a chunk of points at a\n"
+        "time as one compiled lock-step batch; write eta_min, feasible, binding, status\n"
+        "and recorded states as netCDF, checkpointing every finished chunk.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="example (the reachable set of the Table 1 aircraft, paper drag model):\n"
         "  jaxpursuit sweep --model paper3d --param eta --from 1e-6 --to 1 \\\n"
@@ -119,7 +123,8 @@ def register(sub) -> None:
         "      --record eta=0.1:0.9:5 --out sweep.nc --plot reachable.png\n"
         "a killed sweep continues with the same command plus --resume.",
     )
-    s.add_argument("--model", required=True)
+    s.add_argument("--model", required=True,
+                   help="model name (see `jaxpursuit models`) or FILE.py:NAME of your own")
     s.add_argument("--param", required=True, help="the continuation parameter (eta)")
     s.add_argument("--from", dest="start", type=float, required=True,
                    help="start value (each grid point starts from its equilibrium there)")
