@@ -6,7 +6,8 @@ A grid over aircraft parameters (Tm, CD) for one target circle: the minimal enga
 throttle eta_min(Tm, CD) and whether the circle can be engaged at all (eta_min <= 1).
 With the paper's drag model eta_min = rho S CD (a omega)^2 / (2 Tm): the script checks
 that and prints the elasticities d ln eta_min / d ln Tm = -1, d ln eta_min / d ln CD = +1
-estimated from the grid.
+estimated from the grid, and the same elasticities exactly by the implicit function
+theorem (jaxpursuit.curves.sensitivity) at a mid design.
 """
 
 import argparse
@@ -46,6 +47,16 @@ def main(argv=None):
     dC = np.nanmedian(np.diff(le, axis=1) / np.diff(np.log(CD))[None, :])
     print(f"elasticities from the grid: d ln eta_min/d ln Tm = {dT:.6f}, "
           f"d ln eta_min/d ln CD = {dC:.6f}")
+    # the same elasticities exactly, by the implicit function theorem at the refined
+    # engagement (jaxpursuit.curves.sensitivity: no grid, one small solve), for a mid design
+    from jaxpursuit.curves import sensitivity
+
+    mid = {"a": args.a, "omega": args.omega, "Tm": float(Tm[n // 2]), "CD": float(CD[n // 2])}
+    S = sensitivity("paper3d", mid, ["Tm", "CD", "m", "S"])
+    el = {r["name"]: r["elasticity"] for r in S["rows"]}
+    print("elasticities by the implicit function theorem at Tm = {Tm:.0f} N, CD = {CD:.3f}: "
+          .format(**mid) + ", ".join(f"{k} {v:+.10f}" for k, v in el.items()))
+    assert abs(el["Tm"] + 1) < 1e-10 and abs(el["CD"] - 1) < 1e-10 and abs(el["m"]) < 1e-10
     reachable_heatmap(ds, out / "design_tradeoff.png", x="Tm", y="CD",
                       title=f"throttle to engage the circle a={args.a:g} m, "
                       f"ω={args.omega:g} rad/s")

@@ -8,7 +8,7 @@ import pytest
 SCRIPTS = {
     "paper_branches": "engagement at eta = 0.650135524393",
     "throttle_sweep": "closed form",
-    "design_tradeoff": "d ln eta_min/d ln Tm = -1.000000",
+    "design_tradeoff": "Tm -1.0000000000, CD +1.0000000000",
     "capture_map": "oracle 148.9627 s",
     "custom_model": "engagement at eta = 0.650135524393",
 }
