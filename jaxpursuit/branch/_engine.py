@@ -152,7 +152,13 @@ class _Ctx:
         return jnp.asarray(m.domain(u[: self.n], self.q(u[self.n])), jnp.float64)
 
     def tangent(self, u, border, regular=False):
-        """Unit tangent oriented along ``border``; ``F_u``; and the BP test det([F_u; t])."""
+        """Unit tangent oriented along ``border``; ``F_u``; and the BP test det([F_u; t])
+        (jitted with the problem static, like :meth:`correct`)."""
+        if isinstance(regular, bool):
+            return _tangent_s(self.prob, regular, self.p, self.s, u, border)
+        return _tangent_t(self.prob, self.p, self.s, u, border, regular)
+
+    def _tangent(self, u, border, regular):
         _, A = value_and_jacobian(lambda v: self.F(v, regular), u)
         M = jnp.concatenate([A, border[None, :]], axis=0)
         e = jnp.zeros(self.n + 1).at[self.n].set(1.0)
@@ -187,7 +193,11 @@ class _Ctx:
         return disc
 
     def point(self, u, t, A, bp):
-        """Eigenvalues, stability and the test vector at a branch point."""
+        """Eigenvalues, stability and the test vector at a branch point (jitted with the
+        problem static, like :meth:`correct`)."""
+        return _point(self.prob, self.p, self.s, u, t, A, bp)
+
+    def _point(self, u, t, A, bp):
         dom = self.domain(u)
         if not self.prob.spectral:
             x, q = u[: self.n], self.q(u[self.n])
@@ -226,12 +236,44 @@ class _Ctx:
         ]
 
     def correct(self, u0, t0, s, guess, regular=False):
-        """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``."""
+        """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``.
 
+        A jitted function of explicit arguments (the problem static), so that its many
+        call sites (main loop, end point, every refinement loop) share one trace."""
+        if isinstance(regular, bool):
+            return _correct_s(self.prob, regular, self.p, self.s, u0, t0, s, guess)
+        return _correct_t(self.prob, self.p, self.s, u0, t0, s, guess, regular)
+
+    def _correct(self, u0, t0, s, guess, regular):
         def G(v):
             return jnp.concatenate([self.F(v, regular), jnp.dot(t0, v - u0)[None] - s])
 
         return newton(G, guess, self.s.newton_tol, self.s.max_newton)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _point(prob, p, st, u, t, A, bp):
+    return _Ctx(prob, p, st)._point(u, t, A, bp)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _correct_s(prob, regular, p, st, u0, t0, s, guess):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _correct_t(prob, p, st, u0, t0, s, guess, regular):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _tangent_s(prob, regular, p, st, u, border):
+    return _Ctx(prob, p, st)._tangent(u, border, regular)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _tangent_t(prob, p, st, u, border, regular):
+    return _Ctx(prob, p, st)._tangent(u, border, regular)
 
 
 def _null_vector(A):

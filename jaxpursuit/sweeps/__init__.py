@@ -123,7 +123,11 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     engage_idx = levels.index(engage_expr) if kind == "level" else -1
     rec_idx = [len(levels) + j for j in range(len(rec))]
     levels += [f"{param}={v!r}" for v in rec]
-    problem = ContinuationProblem(model, param, levels, through_singular)
+    # only the detectors whose events a sweep reports (the engagement level or boundary,
+    # the focus/node change, the recorded values): each detector is a refinement loop that
+    # costs compile time and lock-step iterations
+    problem = ContinuationProblem(model, param, levels, through_singular,
+                                  detect=("type", "levels"))
     # a sweep needs no diagram-sized buffers: memory traffic of the point buffers is a large
     # share of the cost (a lane that needs more is flagged max_steps, never silently cut)
     settings = settings or Settings(max_steps=96, max_events=4 + len(rec) + len(levels))
