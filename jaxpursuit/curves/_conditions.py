@@ -90,6 +90,24 @@ def _cofactor_tangent(A):
                       for i in range(n1)])
 
 
+def branch_functions(F, level, q, param):
+    """``(F(u), g(u))`` of ``u = (x, param)``: the field and the level function along the
+    branch in ``param`` (the other parameters from ``q``)."""
+
+    def with_param(u):
+        qq = dict(q)
+        qq[param] = u[-1]
+        return qq
+
+    def Fu(u):
+        return jnp.asarray(F(u[:-1], with_param(u)), jnp.float64)
+
+    def gu(u):
+        return jnp.asarray(level.fn(u[:-1], with_param(u)), jnp.float64)
+
+    return Fu, gu
+
+
 def condition(model, spec: EventSpec, x, q):
     """The scalar defining condition ``g(x, q)`` of the event (zero on it)."""
     F = field(model, spec)
@@ -100,17 +118,7 @@ def condition(model, spec: EventSpec, x, q):
         return jnp.asarray(spec.level.fn(x, q), jnp.float64)
     # touch: d g / ds along the branch in spec.branch, with the cofactor tangent
     b = spec.branch
-
-    def Fu(u):
-        qq = dict(q)
-        qq[b] = u[-1]
-        return jnp.asarray(F(u[:-1], qq), jnp.float64)
-
-    def gu(u):
-        qq = dict(q)
-        qq[b] = u[-1]
-        return jnp.asarray(spec.level.fn(u[:-1], qq), jnp.float64)
-
+    Fu, gu = branch_functions(F, spec.level, q, b)
     u = jnp.concatenate([x, jnp.asarray(q[b], jnp.float64)[None]])
     t = _cofactor_tangent(jax.jacfwd(Fu)(u))
     return jax.jvp(gu, (u,), (t,))[1]

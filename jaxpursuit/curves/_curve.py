@@ -21,7 +21,7 @@ from ..branch import (
 )
 from ..models import ModelError, get_model
 from ._augmented import augmented_model, coord_name, is_log
-from ._conditions import EventSpec, lyapunov1, omega2
+from ._conditions import EventSpec, branch_functions, lyapunov1, omega2
 from ._conditions import field as event_field
 
 __all__ = ["Curve", "CurveError", "locate_event", "event_curve", "boundary", "curve_problem",
@@ -220,16 +220,7 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     if kind in ("fold", "hopf"):
         return EventSpec(kind, None, param, regular), x, val
     F = event_field(model, EventSpec("level", level, param, regular))
-
-    def Fu(u):
-        qq = dict(q)
-        qq[param] = u[-1]
-        return jnp.asarray(F(u[:-1], qq), jnp.float64)
-
-    def gu(u):
-        qq = dict(q)
-        qq[param] = u[-1]
-        return jnp.asarray(level.fn(u[:-1], qq), jnp.float64)
+    Fu, gu = branch_functions(F, level, q, param)
 
     u = np.concatenate([x, [val]])
     t = _tangent_null(Fu, u)
@@ -497,7 +488,8 @@ def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=No
         engage: the engagement event (default: the model's, see
             :func:`jaxpursuit.sweeps.engagement_condition`).
         start, stop: the branch range on which engagement is located (default
-            ``1e-3 * available`` to ``available``).
+            ``1e-3 * available`` to ``10 * available``: the start point may lie outside
+            the reachable set, the boundary is then approached from there).
         available: the largest value of ``param`` (full thrust: 1).
         at: the other parameters and the start point of the curve.
         range: ``(lo, hi)`` of ``params[1]`` along the curve.
@@ -512,7 +504,7 @@ def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=No
         raise CurveError(f"{param!r} is the bounded parameter; the curve's parameters must be "
                          "two others")
     start = 1e-3 * available if start is None else start
-    stop = available if stop is None else stop
+    stop = min(10.0 * available, model.params[param].upper) if stop is None else stop
     return event_curve(model, engage, params, branch=param, start=start, stop=stop, at=at,
                        hold=available, range=range, settings=settings)
 
@@ -573,7 +565,7 @@ def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None
                      available=available, at=at, range=range, settings=settings)
     p1, p2 = params
     spec_start = 1e-3 * available if start is None else start
-    spec_stop = available if stop is None else stop
+    spec_stop = min(10.0 * available, model.params[param].upper) if stop is None else stop
     fixed_all = {k: float(v) for k, v in model.parameters(at or {}).items()}
     spec, _, _ = locate_event(model, engage, param, spec_start, spec_stop,
                               {k: v for k, v in fixed_all.items() if k != param})
