@@ -240,13 +240,13 @@ def missing_chunks(path) -> list[int] | None:
     return [i for i in range(n) if not (path / f"chunk_{i:06d}.npz").exists()]
 
 
-def _sharding():
-    # this process's devices only: chunks never span processes
+def _devices():
+    """This process's devices (chunks never span processes or devices): ``(devices or
+    None for one, count)``."""
     devs = jax.local_devices()
     if len(devs) == 1:
         return None, 1
-    mesh = jax.sharding.Mesh(np.array(devs), ("lanes",))
-    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("lanes")), len(devs)
+    return devs, len(devs)
 
 
 def _ranges(ids: list[int]) -> str:
@@ -268,8 +268,9 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
 
     The lanes are cut into chunks of ``chunk`` lanes (the last padded with copies of its
     last lane, so every call has one shape). With ``D`` local devices, ``D`` chunks run at
-    once, one per device (``jax.sharding``): each device computes exactly the chunk a
-    single device would, so results do not depend on the device count, and checkpoints are
+    once, one per device (each the same single-device program, dispatched asynchronously):
+    each device computes exactly the chunk a single device would, so results do not depend
+    on the device count (bit for bit), and checkpoints are
     per chunk, so a run may resume on another number of devices or processes.
 
     Several processes (``jax.distributed`` initialized, see
@@ -308,7 +309,7 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     if nproc > 1 and store is None:
         raise GridError(f"a run on {nproc} processes needs a checkpoint store that all of "
                         "them see (give out=... / --out on a shared file system)")
-    sharding, ndev = _sharding()
+    devices, ndev = _devices()
     c = min(int(chunk), N)
     n_chunks = int(math.ceil(N / c))
     n_groups = int(math.ceil(n_chunks / ndev))
@@ -325,21 +326,21 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         real = [i for i in ids if i < n_chunks]
         todo = [i for i in real if store is None or not store.has(i)]
         if todo:
-            # lane indices of each chunk; chunks past the end or already stored repeat the
-            # last lane (the program, and so every chunk's result, is the same)
-            idx = np.concatenate([np.minimum(np.arange(i * c, (i + 1) * c),
-                                             min((i + 1) * c, N) - 1) if i in todo
-                                  else np.full(c, N - 1) for i in ids])
-            args = {k: np.asarray(inputs[k])[idx] for k in names}
-            if sharding is not None:
-                args = {k: jax.device_put(v, sharding) for k, v in args.items()}
-            res = jax.block_until_ready(jfn(args))
-            res = {k: np.asarray(v) for k, v in res.items()}
-            for j, i in enumerate(ids):
-                if i not in todo:
-                    continue
+            # one chunk per local device, each the same single-device program (dispatched
+            # asynchronously, so the devices run at once): a chunk's result does not depend
+            # on the device count, bit for bit. The last chunk is padded by repeating its
+            # last lane.
+            pending = []
+            for j, i in enumerate(todo):
+                idx = np.minimum(np.arange(i * c, (i + 1) * c), min((i + 1) * c, N) - 1)
+                args = {k: np.asarray(inputs[k])[idx] for k in names}
+                if devices is not None:
+                    args = jax.device_put(args, devices[j % len(devices)])
+                pending.append((i, jfn(args)))
+            for i, res in pending:
+                res = {k: np.asarray(v) for k, v in jax.block_until_ready(res).items()}
                 hi = min((i + 1) * c, N)
-                out = {k: v[j * c: j * c + hi - i * c] for k, v in res.items()}
+                out = {k: v[: hi - i * c] for k, v in res.items()}
                 if store is not None:
                     store.save(i, out)
                 if keep:

@@ -118,16 +118,9 @@ def test_two_devices_same_dataset(tmp_path, ds):
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     subprocess.run([sys.executable, str(script)], check=True, env=env, timeout=600)
     two = xr.load_dataset(out, engine="scipy")
-    # each device runs exactly the chunks one device would: integer results are identical,
-    # floating ones agree to rounding (XLA fuses the partitioned program differently)
+    # each device runs exactly the program and the chunks one device would: bit for bit
     for name in ds.data_vars:
-        x, y = two[name].values, ds[name].values
-        if np.issubdtype(y.dtype, np.integer):
-            assert np.array_equal(x, y), name
-        else:
-            assert np.array_equal(np.isnan(x), np.isnan(y)), name
-            ok = ~np.isnan(y)
-            assert np.allclose(x[ok], y[ok], rtol=1e-13, atol=1e-15), name
+        assert np.array_equal(two[name].values, ds[name].values, equal_nan=True), name
 
 
 @pytest.mark.parametrize(
