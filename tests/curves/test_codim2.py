@@ -5,6 +5,7 @@ TEXTBOOK: dx/dt = y, dy/dt = b1 + b2 x - x^3 + (x - 1/2) y, on x < 1.
   fold curve b2 = 3 x^2, b1 = -2 x^3: cusp at (b1, b2) = (0, 0), x = 0;
   Bogdanov-Takens where the fold curve has x = 1/2: (b1, b2) = (-1/4, 3/4);
   Hopf curve x = 1/2, b1 = 1/8 - b2/2 (b2 < 3/4), ending in the same Bogdanov-Takens point.
+ZERO_HOPF (below): a Hopf pair beside a fold in z, meeting at zero-Hopf (0, 0).
 BAUTIN: the generalized Hopf normal form, dr/dt = r (b1 + b2 r^2 - r^4), dtheta/dt = 1;
   Hopf curve b1 = 0 with first Lyapunov coefficient l1 = 2 b2 (Kuznetsov's normalization
   <q, q> = 1), generalized Hopf at b2 = 0.
@@ -127,3 +128,33 @@ def test_event_not_found_is_a_clear_error():
 
 
 _ = math
+
+
+def _zero_hopf_model(x, p):
+    r2 = x[0] ** 2 + x[1] ** 2
+    return jnp.stack([p["b1"] * x[0] - x[1] - x[0] * r2, x[0] + p["b1"] * x[1] - x[1] * r2,
+                      p["b2"] - x[2] ** 2])
+
+
+# a Hopf pair b1 +- i (Hopf curve b1 = 0) beside a fold in z (fold curve b2 = 0, z = 0):
+# the curves meet in the zero-Hopf point (b1, b2) = (0, 0), eigenvalues +-i and 0
+ZERO_HOPF = jp.Model("zero_hopf_test", _zero_hopf_model, ("x", "y", "z"),
+                     {"b1": jp.Param(0.0), "b2": jp.Param(1.0)}, guess=(0.0, 0.0, 1.0))
+
+
+def test_zero_hopf_on_the_hopf_curve():
+    h = event_curve(ZERO_HOPF, "hopf", ("b1", "b2"), start=-1.0, stop=1.0, at={"b2": 1.0},
+                    range=(-1.0, 2.0))
+    assert np.max(np.abs(h.values["b1"])) < 1e-12
+    assert np.allclose(h.values["z"] ** 2, h.values["b2"], atol=1e-12)
+    zh = _one(h, "zero_hopf")
+    assert abs(zh["b1"]) < 1e-8 and abs(zh["b2"]) < 1e-8 and abs(zh["state"]["z"]) < 1e-8
+
+
+@pytest.mark.slow
+def test_zero_hopf_on_the_fold_curve():
+    f = event_curve(ZERO_HOPF, "fold", ("b2", "b1"), start=1.0, stop=-1.0, at={"b1": -0.5},
+                    range=(-1.0, 1.0))
+    assert np.max(np.abs(f.values["b2"])) < 1e-12 and np.max(np.abs(f.values["z"])) < 1e-8
+    zf = _one(f, "zero_hopf")
+    assert abs(zf["b1"]) < 1e-8 and abs(zf["b2"]) < 1e-8
