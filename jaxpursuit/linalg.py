@@ -19,6 +19,7 @@ __all__ = [
     "solve_det",
     "solve",
     "det",
+    "cofactor_kernel",
     "eigvals",
     "char_poly",
     "hopf_test",
@@ -110,6 +111,21 @@ def det(A):
     if n <= UNROLL_MAX:
         return _solve_det_unrolled(A, jnp.zeros(n, A.dtype))[1]
     return jnp.linalg.det(A)
+
+
+def cofactor_kernel(A):
+    """The kernel of an ``n x (n+1)`` matrix of rank ``n`` from its signed maximal minors
+    (unnormalized; polynomial in the entries, so smooth, and regular at folds).
+
+    Arguments:
+        A: ``(n, n + 1)`` matrix.
+
+    Returns:
+        ``(n + 1,)`` vector ``v`` with ``A v = 0`` (zero where the rank drops below ``n``).
+    """
+    n1 = A.shape[1]
+    return jnp.stack([(-1.0) ** i * det(jnp.concatenate([A[:, :i], A[:, i + 1:]], axis=1))
+                      for i in range(n1)])
 
 
 def char_poly(J):

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from ..linalg import char_poly, det, discriminant, eigvals, hopf_test, solve_det
+from ..linalg import char_poly, cofactor_kernel, det, discriminant, eigvals, hopf_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
 from ._levels import Level, parse_level
@@ -199,13 +199,12 @@ class _Ctx:
 
     def _point(self, u, t, A, bp):
         dom = self.domain(u)
-        if not self.prob.spectral:
-            x, q = u[: self.n], self.q(u[self.n])
-            levs = [jnp.asarray(lev.fn(x, q), jnp.float64) for lev in self.prob.levels]
-            dlevs = self.level_slopes(u, t)
+        x, q = u[: self.n], self.q(u[self.n])
+        levs = [jnp.asarray(lev.fn(x, q), jnp.float64) for lev in self.prob.levels]
+        dlevs = [jnp.asarray(g, jnp.float64) for g in self.level_slopes(u, t)]
+        if not self.prob.spectral:  # no detector needs eigenvalues (curves)
             nan = jnp.full((), jnp.nan)
-            tests = jnp.stack([t[self.n], bp, nan, nan, dom, nan] + levs
-                              + [jnp.asarray(g, jnp.float64) for g in dlevs])
+            tests = jnp.stack([t[self.n], bp, nan, nan, dom, nan] + levs + dlevs)
             lam = jnp.full((self.n,), jnp.nan * (1 + 1j))
             return lam, jnp.int32(-1), jnp.int32(8), tests
         J = self.jac_orig(u, A)
@@ -215,16 +214,8 @@ class _Ctx:
         nu, ty = classify(lam, self.s.hyperbolic_rtol)
         re = jnp.real(lam)
         crit = re[jnp.argmin(jnp.abs(re))]  # real part closest to zero: stability crossings
-        x, q = u[: self.n], self.q(u[self.n])
-        levs = [lev.fn(x, q) for lev in self.prob.levels]
-        dlevs = self.level_slopes(u, t)
-        disc = discriminant(J, lam)
-        tests = jnp.stack(
-            [t[self.n], bp, hopf_test(J, lam), disc,
-             dom, crit]
-            + [jnp.asarray(g, jnp.float64) for g in levs]
-            + [jnp.asarray(g, jnp.float64) for g in dlevs]
-        )
+        tests = jnp.stack([t[self.n], bp, hopf_test(J, lam), discriminant(J, lam), dom, crit]
+                          + levs + dlevs)
         return lam, nu, ty, tests
 
     def level_slopes(self, u, t):
@@ -277,10 +268,8 @@ def _tangent_t(prob, p, st, u, border, regular):
 
 
 def _null_vector(A):
-    """The kernel of an ``n x (n+1)`` matrix from its signed cofactors (works at folds)."""
-    n1 = A.shape[1]
-    cols = [det(jnp.concatenate([A[:, :i], A[:, i + 1:]], axis=1)) for i in range(n1)]
-    v = jnp.stack([(-1.0) ** i * c for i, c in enumerate(cols)])
+    """The unit kernel of an ``n x (n+1)`` matrix (signed cofactors: works at folds)."""
+    v = cofactor_kernel(A)
     return v / jnp.sqrt(jnp.sum(v * v))
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
-from ..linalg import char_poly, det, hopf_test
+from ..linalg import char_poly, cofactor_kernel, det, hopf_test
 
 __all__ = ["EventSpec", "condition", "char_coeffs", "lyapunov1", "codim2_tests"]
 
@@ -83,13 +83,6 @@ def field(model, spec: EventSpec):
     return model.f_regular if spec.regular else model.f
 
 
-def _cofactor_tangent(A):
-    """The (unnormalized) kernel of an ``n x (n+1)`` matrix: its signed maximal minors."""
-    n1 = A.shape[1]
-    return jnp.stack([(-1.0) ** i * det(jnp.concatenate([A[:, :i], A[:, i + 1:]], axis=1))
-                      for i in range(n1)])
-
-
 def branch_functions(F, level, q, param):
     """``(F(u), g(u))`` of ``u = (x, param)``: the field and the level function along the
     branch in ``param`` (the other parameters from ``q``)."""
@@ -120,7 +113,7 @@ def condition(model, spec: EventSpec, x, q):
     b = spec.branch
     Fu, gu = branch_functions(F, spec.level, q, b)
     u = jnp.concatenate([x, jnp.asarray(q[b], jnp.float64)[None]])
-    t = _cofactor_tangent(jax.jacfwd(Fu)(u))
+    t = cofactor_kernel(jax.jacfwd(Fu)(u))
     return jax.jvp(gu, (u,), (t,))[1]
 
 

@@ -19,6 +19,7 @@ from ..branch import (
     parse_level,
     status_message,
 )
+from ..linalg import cofactor_kernel
 from ..models import ModelError, get_model
 from ._augmented import augmented_model, coord_name, is_log
 from ._conditions import EventSpec, branch_functions, lyapunov1, omega2
@@ -169,9 +170,9 @@ class Curve:
 
 
 def _tangent_null(fn, u):
-    A = np.asarray(jax.jacfwd(fn)(jnp.asarray(u)))
-    _, _, vt = np.linalg.svd(A)
-    return vt[-1]
+    """The unit tangent (sign arbitrary) of the branch ``fn(u) = 0`` at ``u``."""
+    v = np.asarray(cofactor_kernel(jax.jacfwd(fn)(jnp.asarray(u))))
+    return v / np.linalg.norm(v)
 
 
 def locate_event(model, event, param, start, stop, params=None, settings=None, x0=None):
@@ -446,7 +447,7 @@ def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, lim
     cur = Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
                 held=held, status=status, events=evs, limit=limit)
     cur.extra_columns = _extra_columns(model, spec, values, rest, frees, p2)
-    cur._fixed = rest
+    cur._fixed, cur._spec = rest, spec
     return cur
 
 
@@ -546,8 +547,8 @@ def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None
         param: the branch parameter whose minimal engaging value is bounded (``eta``).
         engage: the engagement event (default: the model's, see
             :func:`jaxpursuit.sweeps.engagement_condition`).
-        start, stop: the branch range on which engagement is located (default
-            ``1e-3 * available`` to ``available``).
+        start, stop: the branch range on which engagement is located (as in
+            :func:`boundary`: default ``1e-3 * available`` to ``10 * available``).
         available: the largest value of ``param`` (full thrust: 1).
         at: the other parameters and the start point of the first curve.
         range: ``(lo, hi)`` of ``params[1]`` along the curves (default: a range around the
@@ -564,11 +565,8 @@ def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None
     first = boundary(model, params, param=param, engage=engage, start=start, stop=stop,
                      available=available, at=at, range=range, settings=settings)
     p1, p2 = params
-    spec_start = 1e-3 * available if start is None else start
-    spec_stop = min(10.0 * available, model.params[param].upper) if stop is None else stop
     fixed_all = {k: float(v) for k, v in model.parameters(at or {}).items()}
-    spec, _, _ = locate_event(model, engage, param, spec_start, spec_stop,
-                              {k: v for k, v in fixed_all.items() if k != param})
+    spec = first._spec  # the event as located for the first curve
     lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
     settings = settings or curve_settings()
     segs = [first]
