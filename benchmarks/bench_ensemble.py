@@ -11,7 +11,12 @@ the development machine: its ImportError is reported as "not installable here".
 
     python -m benchmarks.bench_ensemble --quick          # small, seconds
     python -m benchmarks.bench_ensemble                  # N = 1e3, 1e4 (minutes)
-    python -m benchmarks.bench_ensemble --sizes 1000 10000 100000 --workers 2
+    python -m benchmarks.bench_ensemble --sizes 1000 10000 100000 --workers 1
+
+Both sides use all cores by default: the ensemble one thread per core
+(``simulate.default_workers``), numbalsoda a numba ``prange`` loop. numbalsoda needs a
+Fortran compiler to build (``apt-get install gfortran``, then ``pip install numba
+numbalsoda``).
 
 (``python -m benchmarks`` runs it as part of the suite.)
 """
@@ -144,6 +149,8 @@ def numbalsoda_note():
 
 
 def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, agree_tol):
+    if workers is None:
+        workers = sim.default_workers()
     """Rows (one per ensemble size) of one case; raises Disagreement when the final states
     disagree with solve_ivp (or numbalsoda) before any ratio is reported."""
     import jax
@@ -208,14 +215,14 @@ def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, a
             raise Disagreement(f"ensemble {name}, N = {N}: numbalsoda disagrees "
                                f"(max |diff| {err_nb:.2e})")
         print(f"  numbalsoda {t_nb * 1e6:8.1f} us/traj (agrees, {free.sum()} uncaptured lanes) "
-              f"-> jax / numbalsoda time ratio {per / t_nb:5.2f}")
+              f"-> jax is {t_nb / per:5.2f}x as fast as numbalsoda")
         row.update(numbalsoda_us_per_traj=t_nb * 1e6, ratio_vs_numbalsoda=t_nb / per,
                    numbalsoda_max_abs_diff=err_nb)
     return rows
 
 
 def run(quick=False, full=False, rtol=1e-8, atol=1e-10, n_save=200, solver="tsit5",
-        workers=1, agree=1e-5):
+        workers=None, agree=1e-5):
     """The suite's ensemble benchmark: quick N = 1000 on two cases; default N = 1e3, 1e4
     on all four; full adds N = 1e5 on the two main cases."""
     main_cases = ["2d-k0.5", "3d-eta0.7"]
@@ -254,8 +261,8 @@ def main(argv=None) -> int:
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--n-save", type=int, default=200)
     ap.add_argument("--solver", default="tsit5")
-    ap.add_argument("--workers", type=int, default=1,
-                    help="threads, one chunk of the ensemble each (default 1)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="threads, one chunk of the ensemble each (default: one per core)")
     ap.add_argument("--agree", type=float, default=1e-5,
                     help="largest allowed |final state difference| vs solve_ivp (1e-5)")
     args = ap.parse_args(argv)

@@ -1,12 +1,13 @@
 """Ensembles and time simulation with diffrax: events, parameter schedules, histories, maps.
 
-- :func:`ensemble`: one compiled ``jax.vmap`` over ``diffrax.diffeqsolve`` for a batch of
-  initial states (and parameters, and schedules) -> :class:`Ensemble` (states at save times,
-  final states, per-lane status in :data:`STATUS`, event time and state, step counts).
+- :func:`ensemble`: one compiled lane-refilling loop of a diffrax explicit Runge-Kutta solver
+  for a batch of initial states (and parameters, and schedules) -> :class:`Ensemble` (states
+  at save times, final states, per-lane status in :data:`STATUS`, event time and state, step
+  counts); see :mod:`._integrate`.
 - initial states: :func:`grid_states`, :func:`random_states`, :func:`centre_state`.
 - events: capture (``r_capture``), leaving the domain / state ``bounds``, user
   :class:`Condition` objects (:func:`condition` parses ``"V=a*omega"``); all continuous,
-  located by a Newton root find.
+  located by a bracketed root find on the solver's dense interpolant.
 - schedules: :class:`Schedule` (:func:`constant`, :func:`step`, :func:`ramp`, :func:`steps`,
   :func:`parse_schedule`) replace a parameter by a function of time inside the field; their
   knots are the integrator's ``jump_ts``.
@@ -20,7 +21,7 @@ Figures: :mod:`jaxpursuit.plot.portrait` and :mod:`jaxpursuit.plot.history`. Com
 """
 
 from ._capture_map import capture_time_map
-from ._ensemble import SOLVERS, Ensemble, ensemble, get_solver
+from ._ensemble import SOLVERS, Ensemble, default_lanes, default_workers, ensemble, get_solver
 from ._events import STATUS, Condition, condition, status_message, status_name
 from ._history import History, default_t1, inertial_frame, simulate
 from ._initial import axis_values, centre_state, grid_states, product_grid, random_states
@@ -32,6 +33,8 @@ __all__ = [
     "Ensemble",
     "SOLVERS",
     "get_solver",
+    "default_workers",
+    "default_lanes",
     "STATUS",
     "Condition",
     "condition",

@@ -1,8 +1,10 @@
-"""Ensembles: ``jax.vmap`` over ``diffrax.diffeqsolve`` for a batch of initial conditions and
-parameter values, with events, parameter schedules and per-lane status and statistics."""
+"""Ensembles: a batch of initial conditions and parameter values integrated by one compiled
+lane-refilling loop of a diffrax explicit Runge-Kutta solver, with events, parameter schedules
+and per-lane status and statistics."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -11,7 +13,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 from jaxtyping import Array
 
 from ..models import Model, ModelError, get_model
@@ -19,18 +20,17 @@ from ._events import (
     CAPTURED,
     EVENT,
     FAILED,
-    FINISHED,
     LEFT_DOMAIN,
-    MAX_STEPS,
     STATUS,
     EventSpec,
     bounds_spec,
     condition,
     make_spec,
 )
+from ._integrate import Stepper, solve_queue, stepper
 from ._schedule import Schedule, apply_schedules, has_knots, schedule_knots
 
-__all__ = ["Ensemble", "ensemble", "SOLVERS", "get_solver"]
+__all__ = ["Ensemble", "ensemble", "SOLVERS", "get_solver", "default_workers", "default_lanes"]
 
 #: Solvers by name (explicit Runge-Kutta with dense output; all adaptive).
 SOLVERS = {
@@ -67,6 +67,24 @@ def get_solver(solver) -> diffrax.AbstractSolver:
     return solver
 
 
+def default_workers() -> int:
+    """Threads for an ensemble: the usable CPU cores on a CPU backend, else 1."""
+    if jax.default_backend() != "cpu":
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def default_lanes(chunk: int) -> int:
+    """Lanes side by side for a chunk of ``chunk`` trajectories: enough to amortise each loop
+    iteration, few enough that every lane runs several trajectories (so the tail, where the
+    queue is empty and lanes idle, stays short)."""
+    cap = 1024 if jax.default_backend() == "cpu" else 16384
+    return int(max(1, min(chunk, cap, max(32, chunk // 8))))
+
+
 class Ensemble(eqx.Module):
     """The result of :func:`ensemble`: one lane per initial condition / parameter set.
 
@@ -82,6 +100,7 @@ class Ensemble(eqx.Module):
         num_steps, num_accepted, num_rejected: per-lane solver step counts.
         x0: the initial states, ``(N, n)``.
         params: the parameter dictionary; batched entries have shape ``(N,)``.
+        work: lane-steps the integrator ran (loop iterations times lanes, all chunks).
         states, time, model_name, condition_names: labels.
     """
 
@@ -102,6 +121,7 @@ class Ensemble(eqx.Module):
     time: str = eqx.field(static=True, default="t")
     model_name: str = eqx.field(static=True, default="")
     condition_names: tuple = eqx.field(static=True, default=())
+    work: int = eqx.field(static=True, default=0)
 
     def __len__(self) -> int:
         return int(self.status.shape[0])
@@ -123,10 +143,10 @@ class Ensemble(eqx.Module):
         return self.ys[..., self.states.index(name)]
 
     def lane_efficiency(self) -> float:
-        """Mean over max of the per-lane step counts: the share of the batch's work that was
-        useful (1 = every lane needed as many steps as the slowest)."""
-        steps = np.asarray(self.num_steps, dtype=float)
-        return float(steps.mean() / max(steps.max(), 1.0))
+        """The share of the integrator's lane-steps that advanced a trajectory: solver steps
+        of all trajectories over loop iterations times lanes (1 = no lane ever idled)."""
+        steps = float(np.sum(np.asarray(self.num_steps, dtype=float)))
+        return steps / self.work if self.work else 1.0
 
 
 def _p_at(args, t):
@@ -138,98 +158,68 @@ class _Config(eqx.Module):
     """Everything static about one compiled ensemble solve."""
 
     model: Model = eqx.field(static=True)
-    solver: diffrax.AbstractSolver
+    stepper: Stepper
     events: EventSpec
     jump_names: tuple = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
     save: bool = eqx.field(static=True)
+    sign: float = eqx.field(static=True)
+    lanes: int = eqx.field(static=True)
 
 
-def _lane(cfg: _Config, x0, p, sched, consts, t0, t1, save_ts, rtol, atol, root_tol):
-    model = cfg.model
+@eqx.filter_jit
+def _solve(cfg, q, q_batched, x0, consts, n_valid, t0, t1, save_ts, rtol, atol, root_tol):
+    """One chunk: ``x0`` ``(C, n)``, ``q = (params, schedules)`` with the batched leaves of
+    leading size ``C``; the first ``n_valid`` lanes are real (the rest is padding)."""
+    model, sign = cfg.model, cfg.sign
+    q_axes = jax.tree.map(lambda b: 0 if b else None, q_batched)
 
-    args = (p, sched, consts)
-    start = cfg.events.start_status(model, x0, _p_at(args, t0), consts)
-    inside = start < 0
-
-    def vf(t, y, args):
-        # a lane that starts outside (captured or out of the domain) is frozen: a zero field
-        # lets the controller cross [t0, t1] in a few growing steps
-        return jnp.where(inside, model.f(y, _p_at(args, t)), 0.0)
-
-    controller = diffrax.PIDController(rtol=rtol, atol=atol)
-    jumps = schedule_knots(sched, cfg.jump_names)
-    if jumps is not None:
-        controller = diffrax.ClipStepSizeController(controller, jump_ts=jumps)
+    def field(tau, y, q):
+        return sign * model.f(y, apply_schedules(q[0], q[1], sign * tau))
 
     fns, dirs = cfg.events.functions(model, _p_at)
-    event = None
-    if fns:
-        event = diffrax.Event(fns, optx.Newton(rtol=root_tol, atol=root_tol), dirs)
-    subs = [diffrax.SubSaveAt(t1=True)]
-    if cfg.save:
-        subs.append(diffrax.SubSaveAt(ts=save_ts))
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vf),
-        cfg.solver,
-        t0,
-        t1,
-        None,
-        x0,
-        args=args,
-        saveat=diffrax.SaveAt(subs=tuple(subs)),
-        stepsize_controller=controller,
-        event=event,
-        max_steps=cfg.max_steps,
-        throw=False,
-    )
-    t_end = jnp.where(inside, sol.ts[0][-1], t0)
-    x_end = jnp.where(inside, sol.ys[0][-1], x0)
-    res = sol.result
-    codes = cfg.events.codes()
-    if codes:
-        mask = jnp.stack(sol.event_mask)
-        which = jnp.argmax(mask)
-        ev_code = jnp.asarray([c for c, _ in codes], jnp.int32)[which]
-        ev_user = jnp.asarray([u for _, u in codes], jnp.int32)[which]
-    else:
-        ev_code, ev_user = jnp.int32(FAILED), jnp.int32(-1)
-    occurred = res == diffrax.RESULTS.event_occurred
-    max_steps = res == diffrax.RESULTS.max_steps_reached
-    status = jnp.where(
-        res == diffrax.RESULTS.successful,
-        FINISHED,
-        jnp.where(occurred, ev_code, jnp.where(max_steps, MAX_STEPS, FAILED)),
-    )
-    status = jnp.where(jnp.all(jnp.isfinite(x_end)), status, FAILED)
-    status = jnp.where(inside, status, start).astype(jnp.int32)
+    conds = tuple(
+        (lambda tau, y, q, fn=fn: fn(sign * tau, y, (q[0], q[1], consts))) for fn in fns)
+    knots = None
+    if cfg.jump_names:
+        def knots(q):
+            k = schedule_knots(q[1], cfg.jump_names)
+            return jnp.where(jnp.isfinite(k), sign * k, jnp.inf)
+
+    start = jax.vmap(
+        lambda x, q: cfg.events.start_status(model, x, apply_schedules(q[0], q[1], t0), consts),
+        in_axes=(0, q_axes))(x0, q)
+    inside = start < 0
+    out = solve_queue(
+        cfg.stepper, field=field, conds=conds, dirs=dirs,
+        codes=tuple(c for c, _ in cfg.events.codes()), x0=x0, p=q, p_batched=q_batched,
+        n_valid=n_valid, inside=inside, tau0=sign * t0, tau1=sign * t1, knots=knots,
+        save_taus=sign * save_ts, rtol=rtol, atol=atol, root_tol=root_tol,
+        max_steps=cfg.max_steps, lanes=cfg.lanes, save=cfg.save)
+
+    t_end = jnp.where(inside, sign * out["t"], t0)
+    x_end = jnp.where(inside[:, None], out["x"], x0)
+    status = jnp.where(inside, out["status"], start)
+    status = jnp.where(jnp.all(jnp.isfinite(x_end), axis=1), status, FAILED).astype(jnp.int32)
     has_event = (status == CAPTURED) | (status == LEFT_DOMAIN) | (status == EVENT)
-    nan_x = jnp.full_like(x_end, jnp.nan)
-    out = dict(
+    user = jnp.asarray([u for _, u in cfg.events.codes()] or [-1], jnp.int32)
+    which = out.get("event", jnp.full(status.shape, -1, jnp.int32))
+    res = dict(
         t_final=t_end,
         x_final=x_end,
         status=status,
         event_t=jnp.where(has_event, t_end, jnp.nan),
-        event_x=jnp.where(has_event, x_end, nan_x),
-        event_index=jnp.where(inside & (status == EVENT), ev_user, -1).astype(jnp.int32),
-        num_steps=sol.stats["num_steps"].astype(jnp.int32),
-        num_accepted=sol.stats["num_accepted_steps"].astype(jnp.int32),
-        num_rejected=sol.stats["num_rejected_steps"].astype(jnp.int32),
+        event_x=jnp.where(has_event[:, None], x_end, jnp.nan),
+        event_index=jnp.where(inside & (status == EVENT), user[jnp.maximum(which, 0)],
+                              -1).astype(jnp.int32),
+        num_steps=jnp.where(inside, out["steps"], 0),
+        num_accepted=jnp.where(inside, out["acc"], 0),
+        num_rejected=jnp.where(inside, out["rej"], 0),
+        work=out["iterations"] * cfg.lanes,
     )
     if cfg.save:
-        ys = jnp.where(jnp.isfinite(sol.ys[1]), sol.ys[1], jnp.nan)
-        # a frozen lane (started outside) has its start state at t0 and NaN after it
-        frozen = jnp.where((save_ts == t0)[:, None], x0[None, :], jnp.nan)
-        out["ys"] = jnp.where(inside, ys, frozen)
-    return out
-
-
-@eqx.filter_jit
-def _solve(cfg, axes, x0, p, sched, consts, t0, t1, save_ts, rtol, atol, root_tol):
-    def lane(x0, p, sched):
-        return _lane(cfg, x0, p, sched, consts, t0, t1, save_ts, rtol, atol, root_tol)
-
-    return jax.vmap(lane, in_axes=axes)(x0, p, sched)
+        res["ys"] = out["ys"].reshape(x0.shape[0], save_ts.shape[0], x0.shape[1])
+    return res
 
 
 # ---- input handling ------------------------------------------------------------------------
@@ -299,14 +289,17 @@ def ensemble(
     solver=None,
     max_steps: int = 16384,
     chunk_size: int | None = None,
-    workers: int = 1,
+    workers: int | None = None,
     root_tol: float = 1e-12,
+    lanes: int | None = None,
 ) -> Ensemble:
     """Integrate a model from a batch of initial conditions (and parameter values) at once.
 
-    One compiled ``jax.vmap`` over ``diffrax.diffeqsolve`` (adaptive step, float64). Each
-    lane stops at ``t1`` or at its first event; every event is a continuous condition whose
-    crossing is refined by a Newton root find on the dense interpolant.
+    One compiled loop of a diffrax explicit Runge-Kutta solver (adaptive step, float64) over
+    the whole batch: ``lanes`` trajectories advance side by side, and a lane whose trajectory
+    has ended takes the next one from the queue (see :mod:`._integrate`). Each trajectory
+    stops at ``t1`` or at its first event; every event is a continuous condition whose
+    crossing is located by a bracketed root find on the solver's dense interpolant.
 
     Arguments:
         model: a :class:`~jaxpursuit.models.Model` or the name of a registered one.
@@ -335,9 +328,12 @@ def ensemble(
         max_steps: the most steps per lane (status ``max steps`` beyond).
         chunk_size: solve at most this many lanes per call (the last chunk is padded so one
             compiled kernel serves all chunks); default: all at once, or ``N / workers``.
-        workers: solve this many chunks at once in threads (one core each; the default 1
-            keeps to one core).
+        workers: solve this many chunks at once in threads (one core each); default: the
+            number of CPU cores on a CPU backend, 1 on an accelerator.
         root_tol: tolerance of the event-time root find.
+        lanes: how many trajectories of a chunk are integrated side by side; a lane whose
+            trajectory ends takes the next one of the chunk at once (default
+            :func:`default_lanes`: a few hundred on a CPU, thousands on an accelerator).
 
     Returns:
         an :class:`Ensemble` with save-time states, final states, per-lane status, event
@@ -389,56 +385,57 @@ def ensemble(
         if np.any(np.diff(tsn) * step_sign < 0):
             raise ModelError("save_ts must be ordered in the direction of integration "
                              "(increasing when t1 > t0, decreasing when t1 < t0)")
-    cfg = _Config(
-        model=model,
-        solver=get_solver(solver),
-        events=spec,
-        jump_names=tuple(k for k, s in schedules.items() if has_knots(s)),
-        max_steps=int(max_steps),
-        save=save,
-    )
-    consts = {"r_c": jnp.float64(0.0 if r_capture is None else r_capture), "lo": lo, "hi": hi}
-    x = jnp.asarray(x)
-    p_axes = {k: 0 if v.ndim == 1 else None for k, v in p.items()}
-    s_axes = {k: 0 if s.batched else None for k, s in schedules.items()}
-    # initial states are batched unless one state is shared by a batch of parameters
-    xb = x.shape[0] > 1 or not (any(v == 0 for v in p_axes.values()) or any(s_axes.values()))
-    x_in = x if xb else x[0]
-    axes = (0 if xb else None, p_axes, s_axes)
-    scal = [jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol)]
-    t0_, t1_, rtol_, atol_, rt_ = scal
-
-    if workers is None or int(workers) < 1:
+    if workers is None:
+        workers = default_workers()
+    if int(workers) < 1:
         raise ModelError(f"workers must be >= 1, got {workers}")
     workers = int(workers)
     if chunk_size is None and workers > 1:
         chunk_size = -(-N // workers)
     chunk = N if not chunk_size else max(1, min(int(chunk_size), N))
+    if lanes is None:
+        lanes = default_lanes(chunk)
+    if int(lanes) < 1:
+        raise ModelError(f"lanes must be >= 1, got {lanes}")
+    cfg = _Config(
+        model=model,
+        stepper=stepper(get_solver(solver)),
+        events=spec,
+        jump_names=tuple(k for k, s in schedules.items() if has_knots(s)),
+        max_steps=int(max_steps),
+        save=save,
+        sign=-1.0 if t1 < t0 else 1.0,
+        lanes=min(int(lanes), chunk),
+    )
+    consts = {"r_c": jnp.float64(0.0 if r_capture is None else r_capture), "lo": lo, "hi": hi}
+    x = jnp.broadcast_to(jnp.asarray(x), (N, model.n))
+    q = (p, schedules)
+    q_batched = ({k: v.ndim == 1 for k, v in p.items()},
+                 {k: jax.tree.map(lambda _, b=s.batched: b, s) for k, s in schedules.items()})
+    scal = [jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol)]
+    t0_, t1_, rtol_, atol_, rt_ = scal
 
     def solve_chunk(start):
         stop = min(start + chunk, N)
-
-        def take(a, batched):
-            return _pad(a[start:stop], chunk, True) if batched else a
-
-        xc = take(x_in, xb)
-        pc = {k: take(v, p_axes[k] == 0) for k, v in p.items()}
-        sc = {k: jax.tree.map(lambda a, b=s_axes[k] == 0: take(a, b), s)
-              for k, s in schedules.items()}
-        out = _solve(cfg, axes, xc, pc, sc, consts, t0_, t1_, ts, rtol_, atol_, rt_)
+        qc = jax.tree.map(lambda a, b: _pad(a[start:stop], chunk, True) if b else a,
+                          q, q_batched)
+        out = _solve(cfg, qc, q_batched, _pad(x[start:stop], chunk, True), consts,
+                     jnp.int32(stop - start), t0_, t1_, ts, rtol_, atol_, rt_)
         out = jax.block_until_ready(out)
-        return jax.tree.map(lambda a: a[: stop - start], out)
+        work = int(out.pop("work"))
+        return jax.tree.map(lambda a: a[: stop - start], out), work
 
     starts = range(0, N, chunk)
     if workers > 1 and len(starts) > 1:
-        # XLA runs one vmapped solve on one core; chunks in threads use the others (the
-        # compiled call releases the GIL)
+        # XLA runs one solve on one core; chunks in threads use the others (the compiled
+        # call releases the GIL)
         with ThreadPoolExecutor(min(workers, len(starts))) as pool:
             parts = list(pool.map(solve_chunk, starts))
     else:
         parts = [solve_chunk(s) for s in starts]
+    work = sum(w for _, w in parts)
+    parts = [o for o, _ in parts]
     out = parts[0] if len(parts) == 1 else jax.tree.map(lambda *a: jnp.concatenate(a), *parts)
-    x_full = jnp.broadcast_to(x, (N, model.n)) if x.shape[0] == 1 else x
     return Ensemble(
         ts=ts if save else jnp.zeros((0,)),
         ys=out["ys"] if save else jnp.zeros((N, 0, model.n)),
@@ -451,8 +448,9 @@ def ensemble(
         num_steps=out["num_steps"],
         num_accepted=out["num_accepted"],
         num_rejected=out["num_rejected"],
-        x0=x_full,
+        x0=x,
         params=p,
+        work=work,
         states=model.states,
         time=model.time,
         model_name=model.name,

@@ -1,7 +1,7 @@
 """Terminating events of an ensemble: capture, leaving the domain, user conditions.
 
 Every event is a *continuous* condition ``c(t, x, p)`` whose downcrossing (or upcrossing, or
-either) stops the lane; the crossing time is refined by a Newton root find on the solver's
+either) stops the lane; the crossing time is located by a bracketed root find on the solver's
 dense interpolant. A boolean condition would step straight over ``r = 0`` (the singular line
 of pure pursuit), a real-valued one cannot.
 
