@@ -41,8 +41,11 @@ __all__ = ["Stepper", "stepper", "solve_queue", "PENDING"]
 
 #: Internal status of a lane whose event is located after the loop.
 PENDING = 99
-#: Slots that write their results and are refilled per pass of the retire loop.
-_RETIRE = 8
+#: Steps each slot takes between two retire-and-refill passes (a pass is a dozen small
+#: gathers and scatters: done every step it would cost as much as the step itself).
+_SUBSTEPS = 4
+#: Slots that write their results and are refilled per pass.
+_RETIRE = 16
 #: Per-trajectory results kept only for lanes that stopped on an event.
 _EVENT_FIELDS = ("ksave", "ta", "tb", "ya", "yb", "ca", "cb", "k")
 
@@ -251,18 +254,24 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
         size = idx.shape[0]
         j = jnp.where(valid, order[jnp.clip(idx, 0, N - 1)], N)
         jc = jnp.clip(j, 0, N - 1)
-        return dict(j=j, act=valid, t=jnp.full((size,), tau0), y=xT[:, jc], f0=f_init[:, jc],
-                    te=te_init[jc], cp=c_init[:, jc], ks=jnp.full((size,), k_init, jnp.int32),
-                    steps=jnp.zeros((size,), jnp.int32), acc=jnp.zeros((size,), jnp.int32))
+        zi = jnp.zeros((size,), jnp.int32)
+        sl = dict(j=j, act=valid, done=jnp.zeros((size,), bool), status=zi - 1,
+                  t=jnp.full((size,), tau0), y=xT[:, jc], f0=f_init[:, jc], te=te_init[jc],
+                  cp=c_init[:, jc], ks=zi + k_init, steps=zi, acc=zi)
+        if E:  # the start of the step on which the lane's event occurred
+            sl.update(ta=jnp.full((size,), tau0), ya=xT[:, jc],
+                      k=jnp.zeros((st.stages, n, size), dtype), ca=c_init[:, jc])
+        return sl
 
-    carry = dict(s=load(jnp.arange(L), jnp.arange(L) < M), next=jnp.int32(L), out=out,
-                 it=jnp.int32(0))
     safety, fmin, fmax = 0.9, 0.2, 10.0
     expo = -1.0 / st.order
 
-    def body(c):
-        s, out = c["s"], c["out"]
-        j, act, t, y, te = s["j"], s["act"], s["t"], s["y"], s["te"]
+    def substep(_, sc):
+        """One step of every running slot; a slot that ends (t1, event, max steps, failure)
+        is marked done and keeps its final state until it is retired."""
+        s, ys = sc
+        j, t, y, te = s["j"], s["t"], s["y"], s["te"]
+        run = s["act"] & ~s["done"]
         q = _take(p, jnp.clip(j, 0, N - 1), p_batched)
         F = F_lanes(q)
         # the step's end: t1, the next jump of a schedule, the m-th next save point
@@ -289,70 +298,72 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
         factor = jnp.clip(factor, jnp.where(accepted, 1.0, fmin),
                           jnp.where(accepted, fmax, safety))
         h_new = hu * factor
-        failed = ~accepted & (h_new < 1e-14 * jnp.maximum(1.0, jnp.abs(t)))
-        steps = s["steps"] + 1
-        acc = s["acc"] + accepted
-        ok = act & accepted
+        failed = run & ~accepted & (h_new < 1e-14 * jnp.maximum(1.0, jnp.abs(t)))
+        steps = s["steps"] + run
+        ok = run & accepted
 
         cn = C_lanes(tn, y1, q)
-        ev = jnp.zeros_like(act)
+        ev = jnp.zeros_like(ok)
         for i, d in enumerate(dirs):
             down = (s["cp"][i] > 0) & (cn[i] <= 0)
             up = (s["cp"][i] < 0) & (cn[i] >= 0)
             ev = ev | (down if d is False else up if d is True else down | up)
         ev = ok & ev
         ks_new = s["ks"]
-        new_out = dict(out)
         if save:
-            new_out["ys"], ks_new = _save_points(st, save_taus, N, out["ys"], j, s["ks"],
-                                                 ok & ~ev, t, tn, tn, y, y1, k)
-        maxed = act & ~(ok & (ev | hit_end)) & ~failed & (steps >= max_steps)
-        done = (ok & (ev | hit_end)) | (act & failed) | maxed
+            ys, ks_new = _save_points(st, save_taus, N, ys, j, s["ks"], ok & ~ev, t, tn, tn, y,
+                                      y1, k)
+        maxed = run & ~(ok & (ev | hit_end)) & ~failed & (steps >= max_steps)
+        ends = (ok & (ev | hit_end)) | failed | maxed
         status = jnp.where(ev, PENDING, jnp.where(
             ok & hit_end, FINISHED, jnp.where(failed, FAILED, MAX_STEPS)))
         t_keep = jnp.where(ok, tn, t)
-        te_new = clip_to_end(t_keep, t_keep + h_new, accepted)
-        y_keep = jnp.where(ok, y1, y)
-        # the next step of the slots that go on
         if not st.fsal:
             f_next = F(tn, y1)
         elif knots is not None:
             f_next = jnp.where(tn == nxt, F(tn, y1), f_last)  # the field jumps at a knot
         else:
             f_next = f_last
+        new = dict(s, t=t_keep, y=jnp.where(ok, y1, y), f0=jnp.where(ok, f_next, s["f0"]),
+                   te=jnp.where(run, clip_to_end(t_keep, t_keep + h_new, accepted), te),
+                   cp=jnp.where(ok, cn, s["cp"]), ks=ks_new, steps=steps,
+                   acc=s["acc"] + ok, done=s["done"] | ends,
+                   status=jnp.where(ends, status, s["status"]))
+        if E:
+            new.update(ta=jnp.where(ev, t, s["ta"]), ya=jnp.where(ev, y, s["ya"]),
+                       k=jnp.where(ev, k, s["k"]), ca=jnp.where(ev, s["cp"], s["ca"]))
+        return new, ys
+
+    def body(c):
+        s, out = c["s"], dict(c["out"])
+        s, ys = jax.lax.fori_loop(0, _SUBSTEPS, substep,
+                                  (s, out["ys"] if save else jnp.zeros((0,), dtype)))
+        if save:
+            out["ys"] = ys
         # slots that are done write their results and take the next trajectories of the
-        # queue: the first R of them in this iteration (scatters of R rows, not of L; a
-        # nested loop over all of them would cost more than it saves). A done slot beyond
-        # the first R waits: it keeps its state from before this step and repeats the same
-        # step next iteration (identical arithmetic, so nothing changes but the cost).
-        sl = jnp.nonzero(done, size=R, fill_value=L)[0]
+        # queue, the first R of them (scatters of R rows, not of L); the others stay done
+        # (frozen) until a later pass
+        sl = jnp.nonzero(s["done"], size=R, fill_value=L)[0]
         valid = sl < L
         slc = jnp.minimum(sl, L - 1)
-        waiting = done.at[jnp.where(valid, sl, L)].set(False, mode="drop")
-        go_on = ~waiting
-        new_s = dict(j=j, act=act, t=jnp.where(go_on, t_keep, t),
-                     y=jnp.where(go_on, y_keep, y),
-                     f0=jnp.where(ok & go_on, f_next, s["f0"]),
-                     te=jnp.where(go_on, te_new, te), cp=jnp.where(ok & go_on, cn, s["cp"]),
-                     ks=jnp.where(go_on, ks_new, s["ks"]),
-                     steps=jnp.where(go_on, steps, s["steps"]),
-                     acc=jnp.where(go_on, acc, s["acc"]))
-        fin = dict(t=t_keep, status=status, steps=steps, acc=acc, x=y_keep)
+        fin = dict(t=s["t"], status=s["status"], steps=s["steps"], acc=s["acc"], x=s["y"])
         if E:
-            fin.update(ksave=ks_new, ta=t, tb=tn, ya=y, yb=y1, ca=s["cp"], cb=cn, k=k)
-        rows = jnp.where(valid, j[slc], N)
-        erows = jnp.where(valid & (status[slc] == PENDING), rows, N)
+            fin.update(ksave=s["ks"], ta=s["ta"], tb=s["t"], ya=s["ya"], yb=s["y"],
+                       ca=s["ca"], cb=s["cp"], k=s["k"])
+        rows = jnp.where(valid, s["j"][slc], N)
+        erows = jnp.where(valid & (s["status"][slc] == PENDING), rows, N)
         for name, v in fin.items():
             at = erows if name in _EVENT_FIELDS else rows
-            new_out[name] = out[name].at[..., at].set(v[..., slc], mode="drop")
+            out[name] = out[name].at[..., at].set(v[..., slc], mode="drop")
         pos = c["next"] + jnp.cumsum(valid, dtype=jnp.int32) - 1
         fresh = load(pos, valid & (pos < M))
         dest = jnp.where(valid, sl, L)
-        new_s = {name: v.at[..., dest].set(fresh[name], mode="drop")
-                 for name, v in new_s.items()}
-        return dict(s=new_s, next=c["next"] + jnp.sum(valid, dtype=jnp.int32), out=new_out,
+        s = {name: v.at[..., dest].set(fresh[name], mode="drop") for name, v in s.items()}
+        return dict(s=s, next=c["next"] + jnp.sum(valid, dtype=jnp.int32), out=out,
                     it=c["it"] + 1)
 
+    carry = dict(s=load(jnp.arange(L), jnp.arange(L) < M), next=jnp.int32(L), out=out,
+                 it=jnp.int32(0))
     final = jax.lax.while_loop(lambda c: jnp.any(c["s"]["act"]), body, carry)
     out = final["out"]
     out["event"] = jnp.full((N,), -1, jnp.int32)
@@ -361,7 +372,7 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
                              root_tol)
     res = dict(t=out["t"], x=out["x"].T, status=out["status"], steps=out["steps"],
                acc=out["acc"], rej=out["steps"] - out["acc"], event=out["event"],
-               iterations=final["it"])
+               iterations=final["it"] * _SUBSTEPS)
     if save:
         res["ys"] = out["ys"].T
     return res

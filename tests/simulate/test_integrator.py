@@ -62,7 +62,7 @@ def test_results_do_not_depend_on_lanes_or_refill_order():
                                        err_msg=name)
     # lanes are refilled: with 7 lanes for 40 trajectories almost no lane-step is idle
     assert some.lane_efficiency() > 0.8
-    assert one.lane_efficiency() == pytest.approx(1.0)
+    assert one.lane_efficiency() > 0.95  # idle only for the rest of 4 steps per trajectory
 
 
 def test_backward_in_time_returns_to_the_start():
