@@ -80,9 +80,11 @@ def default_workers() -> int:
 def default_lanes(chunk: int) -> int:
     """Lanes side by side for a chunk of ``chunk`` trajectories: enough to amortise each loop
     iteration, few enough that every lane runs several trajectories (so the tail, where the
-    queue is empty and lanes idle, stays short)."""
-    cap = 1024 if jax.default_backend() == "cpu" else 16384
-    return int(max(1, min(chunk, cap, max(32, chunk // 8))))
+    queue is empty and lanes idle, stays short). On a CPU 96-128 lanes were fastest for the
+    paper's models (N = 10^4, 2 cores: 48 lanes 15-20 % slower, 625 lanes 10-25 % slower);
+    an accelerator wants thousands."""
+    cap = 128 if jax.default_backend() == "cpu" else 16384
+    return int(max(1, min(chunk, cap, max(32, chunk // 4))))
 
 
 class Ensemble(eqx.Module):

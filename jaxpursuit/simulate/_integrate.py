@@ -44,7 +44,7 @@ PENDING = 99
 #: Steps each slot takes between two retire-and-refill passes (a pass is a dozen small
 #: gathers and scatters: done every step it would cost as much as the step itself).
 _SUBSTEPS = 4
-#: Slots that write their results and are refilled per pass.
+#: Slots that write their results and are refilled per pass (at least; L / 8 for L lanes).
 _RETIRE = 16
 #: Per-trajectory results kept only for lanes that stopped on an event.
 _EVENT_FIELDS = ("ksave", "ta", "tb", "ya", "yb", "ca", "cb", "k")
@@ -203,7 +203,9 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
     tau1 = jnp.asarray(tau1, dtype)
     p_axes = jax.tree.map(lambda b: 0 if b else None, p_batched)
     m = st.saves_per_step
-    R = min(L, _RETIRE)
+    # about L * _SUBSTEPS / (mean steps) slots end per pass; L / 8 covers trajectories of
+    # 32 steps and more on average (shorter ones wait a pass or two)
+    R = min(L, max(_RETIRE, L // 8))
 
     # every per-lane array has the lanes last: (L,), (n, L), (E, L), (s, n, L)
     def F_lanes(q):
