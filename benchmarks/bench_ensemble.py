@@ -29,11 +29,19 @@ import os
 import sys
 import time
 
+# numba's OpenMP threads spin after a parallel loop (OMP_WAIT_POLICY active by default) and
+# took both cores from whatever ran next: the ensemble measured right after a numbalsoda
+# run was 3-4x slower. Passive waiting leaves numbalsoda's own time unchanged.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 import numpy as np
 
 import jaxpursuit  # noqa: F401  (float64)
 from jaxpursuit import simulate as sim
 from jaxpursuit.models import constants, get_model
+
+#: Timed runs per measurement (the best is reported, for every method alike).
+REPEATS = 3
 
 CASES = {
     "2d-k0.5": dict(model="paper2d", params={"k": 0.5}, t1=50.0,
@@ -122,9 +130,12 @@ def run_numbalsoda(case, x0, ts, rtol, atol):
 
     out = np.empty_like(x0)
     loop(x0[:2], ts, out[:2])  # compile
-    t = time.perf_counter()
-    loop(x0, ts, out)
-    return (time.perf_counter() - t) / len(x0), out
+    best = np.inf
+    for _ in range(REPEATS):  # best of REPEATS, as for the ensemble
+        t = time.perf_counter()
+        loop(x0, ts, out)
+        best = min(best, time.perf_counter() - t)
+    return best / len(x0), out
 
 
 def wrap_angles(d, model):
@@ -171,10 +182,12 @@ def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, a
         e = sim.ensemble(case["model"], x0, **kw)
         jax.block_until_ready(e.x_final)
         first = time.perf_counter() - t
-        t = time.perf_counter()
-        e = sim.ensemble(case["model"], x0, **kw)
-        jax.block_until_ready(e.x_final)
-        run = time.perf_counter() - t
+        run = np.inf
+        for _ in range(REPEATS):  # best of REPEATS: the machine is shared
+            t = time.perf_counter()
+            e = sim.ensemble(case["model"], x0, **kw)
+            jax.block_until_ready(e.x_final)
+            run = min(run, time.perf_counter() - t)
         per = run / N
         steps = np.asarray(e.num_steps)
         print(f"N = {N:>7}: jax {per * 1e6:8.1f} us/traj ({N / run:9.0f} traj/s), compile "

@@ -4,17 +4,20 @@ lane-refilling loop.
 ``jax.vmap`` over ``diffrax.diffeqsolve`` keeps every lane in the loop until the slowest one
 has finished, and under ``vmap`` every ``lax.cond`` of the solve (event root find, saving)
 runs in every step of every lane. Here one ``lax.while_loop`` advances ``L`` *slots* side by
-side, one step each per iteration; a slot whose trajectory has finished (end time, event,
-max steps, failure) writes its results and takes the next trajectory from the queue at once.
-The loop therefore stays full until the queue runs dry (lane efficiency near 1 instead of
-mean/max of the step counts), and all per-step work is straight-line array code:
+side, four steps each per iteration; a slot whose trajectory has ended (end time, event,
+max steps, failure) is frozen, and after the four steps the ended slots write their results
+and take the next trajectories from the queue. The loop therefore stays full until the
+queue runs dry (lane efficiency near 1 instead of mean/max of the step counts), and all
+per-step work is straight-line array code:
 
 - the step is the solver's Butcher tableau unrolled (``diffrax.AbstractERK.tableau``; FSAL
   reuse of the last stage), error norm and step-size control as diffrax's ``PIDController``
   with its default coefficients (integral control, safety 0.9, factors 0.2 .. 10, an
   accepted step never shrinks);
 - save points inside an accepted step come from the solver's own dense interpolant
-  (``solver.interpolation_cls``), written straight into the ``(N, S, n)`` output;
+  (``solver.interpolation_cls``), written straight into the output; a step is clipped to
+  end at its second save point (fourth for 8th-order solvers), so saving is a fixed number
+  of interpolant evaluations per step, with no inner loop;
 - an event only *detects* the sign change in the loop (condition values at both ends of the
   step). The slot stores that step's interpolant and retires; after the loop one vectorised
   bracketed root find (Illinois regula falsi, then a secant polish) per event lane locates
@@ -22,8 +25,12 @@ mean/max of the step counts), and all per-step work is straight-line array code:
   costs once per trajectory, not once per step and lane.
 
 Time runs forwards inside (``tau = sign * t``), so ``t1 < t0`` integrates backwards with the
-same code. Initial step sizes (Hairer's rule, as diffrax) and the first field values are
-computed for all trajectories in one vectorised pass before the loop.
+same code. Initial step sizes (Hairer's rule) and the first field values are computed for
+all trajectories in one vectorised pass before the loop. Per-lane arrays keep the lanes on
+the last axis (``(n, L)``), so that a state component is one contiguous row and the model's
+field needs no transposes. A trajectory's arithmetic does not depend on which slot runs it
+or on ``L`` (up to an ulp where the vector width changes ``sin``/``cos``), and from the
+same first step the steps are diffrax's (tested against ``diffeqsolve``).
 """
 
 from __future__ import annotations
