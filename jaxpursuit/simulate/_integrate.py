@@ -172,12 +172,15 @@ def _save_points(st, save_taus, N, ys, rows, kk, mask, t_a, t_b, upto, y_a, y_b,
     ``[t_a, t_b]`` into the flat ``(n, N * S)`` buffer ``ys`` (``rows``: the lanes'
     trajectories). Returns the buffer and the lanes' next save indices."""
     S = save_taus.shape[0]
-    for _ in range(st.saves_per_step):
-        tk = save_taus[jnp.minimum(kk, S - 1)]
-        go = mask & (kk < S) & (tk <= upto)
-        val = st.interpolate_lanes(t_a, t_b, y_a, y_b, k, tk)
-        ys = ys.at[:, jnp.where(go, rows * S + kk, N * S)].set(val, mode="drop")
-        kk = kk + go
+    n, L = y_a.shape
+    m = st.saves_per_step
+    kks = kk[None, :] + jnp.arange(m, dtype=kk.dtype)[:, None]  # (m, L): candidates
+    tk = save_taus[jnp.minimum(kks, S - 1)]
+    go = mask & (kks < S) & (tk <= upto)
+    val = jax.vmap(lambda tt: st.interpolate_lanes(t_a, t_b, y_a, y_b, k, tt))(tk)
+    at = jnp.where(go, rows * S + kks, N * S).reshape(m * L)
+    ys = ys.at[:, at].set(jnp.moveaxis(val, 1, 0).reshape(n, m * L), mode="drop")
+    kk = kk + jnp.sum(go, axis=0, dtype=kk.dtype)
     return ys, kk
 
 
