@@ -12,6 +12,7 @@ the development machine: its ImportError is reported as "not installable here".
     python -m benchmarks.bench_ensemble --quick          # small, seconds
     python -m benchmarks.bench_ensemble                  # N = 1e3, 1e4 (minutes)
     python -m benchmarks.bench_ensemble --sizes 1000 10000 100000 --workers 1
+    python -m benchmarks.bench_ensemble --matched --cases 2d-k0.5 3d-eta0.6   # same accuracy
 
 Both sides use all cores by default: the ensemble one thread per core
 (``simulate.default_workers``), numbalsoda a numba ``prange`` loop. numbalsoda needs a
@@ -234,6 +235,50 @@ def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, a
     return rows
 
 
+def accuracy_matched(name, N=10000, subset=60):
+    """Per-trajectory time against the error actually reached (final states of a subset
+    against solve_ivp DOP853 at rtol 1e-13), for the ensemble (Tsit5, Dopri8) and
+    numbalsoda at several tolerances: the comparison "at the same accuracy" of issue #4.
+    Returns rows (method, rtol, us per trajectory, max error); numbalsoda rows only when
+    it is installed."""
+    import jax
+    from scipy.integrate import solve_ivp
+
+    case = CASES[name]
+    x0 = sim.random_states(case["model"], case["ranges"], N, seed=0)
+    ts = np.linspace(0.0, case["t1"], 200)
+    f = scipy_rhs(case)
+    sub = np.linspace(0, N - 1, subset).astype(int)
+    ref = np.array([solve_ivp(f, (0.0, case["t1"]), x0[i], method="DOP853", rtol=1e-13,
+                              atol=1e-14).y[:, -1] for i in sub])
+
+    def err(xf):
+        return float(np.abs(wrap_angles(np.asarray(xf)[sub] - ref, case["model"])).max())
+
+    rows = []
+    for solver, rtol in (("tsit5", 1e-8), ("tsit5", 1e-6), ("dopri8", 1e-8), ("dopri8", 1e-6)):
+        kw = dict(params=case["params"], t1=case["t1"], save_ts=ts,
+                  r_capture=case["r_capture"], rtol=rtol, atol=rtol * 1e-2, solver=solver)
+        e = sim.ensemble(case["model"], x0, **kw)
+        jax.block_until_ready(e.x_final)
+        best = np.inf
+        for _ in range(REPEATS):
+            t = time.perf_counter()
+            e = sim.ensemble(case["model"], x0, **kw)
+            jax.block_until_ready(e.x_final)
+            best = min(best, time.perf_counter() - t)
+        rows.append((f"jaxpursuit {solver}", rtol, best / N * 1e6, err(e.x_final)))
+    if numbalsoda_note() is None:
+        for rtol in (1e-8, 1e-9, 1e-10, 1e-11):
+            t_nb, out = run_numbalsoda(case, x0, ts, rtol, rtol * 1e-2)
+            rows.append(("numbalsoda DOP853", rtol, t_nb * 1e6, err(out)))
+    print(f"\n== {name}, N = {N}: time per trajectory against the error reached "
+          f"(max |final state - solve_ivp rtol 1e-13| on {subset} lanes)")
+    for m, rtol, us, e_ in rows:
+        print(f"  {m:<20} rtol {rtol:<7g} {us:8.1f} us/traj   max error {e_:.1e}")
+    return rows
+
+
 def run(quick=False, full=False, rtol=1e-8, atol=1e-10, n_save=200, solver="tsit5",
         workers=None, agree=1e-5):
     """The suite's ensemble benchmark: quick N = 1000 on two cases; default N = 1e3, 1e4
@@ -276,6 +321,8 @@ def main(argv=None) -> int:
     ap.add_argument("--solver", default="tsit5")
     ap.add_argument("--workers", type=int, default=None,
                     help="threads, one chunk of the ensemble each (default: one per core)")
+    ap.add_argument("--matched", action="store_true",
+                    help="instead: time against the error reached, at several tolerances")
     ap.add_argument("--agree", type=float, default=1e-5,
                     help="largest allowed |final state difference| vs solve_ivp (1e-5)")
     args = ap.parse_args(argv)
@@ -283,6 +330,10 @@ def main(argv=None) -> int:
     cases = args.cases or (["2d-k0.5", "3d-eta0.7"] if args.quick else list(CASES))
     subset = args.subset or (8 if args.quick else 50)
     print(f"jaxpursuit ensemble benchmark; cpu count {os.cpu_count()}")
+    if args.matched:
+        for name in cases:
+            accuracy_matched(name, N=sizes[-1] if args.sizes else 10000)
+        return 0
     for name in cases:
         bench_case(name, CASES[name], sizes, subset, args.rtol, args.atol, args.n_save,
                    args.solver, args.workers, args.agree)
