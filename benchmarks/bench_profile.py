@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -31,6 +32,7 @@ import numpy as np
 import jaxpursuit as jp
 from jaxpursuit.branch._newton import value_and_jacobian
 from jaxpursuit.linalg import discriminant, eigvals, hopf_test, solve_det
+from jaxpursuit.sweeps import sweep_settings
 
 from ._baselines import start_of
 from ._util import Disagreement, machine, timings
@@ -56,11 +58,11 @@ def _sweep_time(settings, repeats):
 
 def run(quick=False):
     repeats = 3 if quick else 5
-    sweep_st = jp.Settings(max_steps=96, max_events=5)  # the sweep's default for paper3d
+    sweep_st = sweep_settings(5)  # the sweep's default for paper3d
     t_full, ds, check = _sweep_time(sweep_st, repeats)
     check(ds)
     t_noref, ds_noref, _ = _sweep_time(
-        jp.Settings(max_steps=96, max_events=5, refine_iters=2), repeats)
+        eqx.tree_at(lambda q: q.refine_iters, sweep_settings(5), jnp.int32(2)), repeats)
     L = int(ds["loop_iterations"].values.max())
     # Newton iterations per main-loop iteration, from one branch of the same problem
     from .bench_branch import single_fn

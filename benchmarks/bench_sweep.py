@@ -22,6 +22,7 @@ import numpy as np
 
 import jaxpursuit as jp
 from jaxpursuit import sweep
+from jaxpursuit.sweeps import sweep_settings
 
 from ._baselines import (
     JC_SETTINGS,
@@ -105,7 +106,7 @@ def loop_single(n_pts, jitted=True):
         name = "loop of jitted single-branch calls"
     else:
         prob = jp.ContinuationProblem("paper3d", "eta")
-        settings = jp.Settings(max_steps=96, max_events=5)
+        settings = sweep_settings(5)  # the sweep's own
 
         def single(a, w):
             p = jp.paper3d.parameters(a=a, omega=w)
