@@ -205,7 +205,7 @@ def _solve(cfg, q, q_batched, x0, consts, n_valid, t0, t1, save_ts, rtol, atol, 
     status = jnp.where(jnp.all(jnp.isfinite(x_end), axis=1), status, FAILED).astype(jnp.int32)
     has_event = (status == CAPTURED) | (status == LEFT_DOMAIN) | (status == EVENT)
     user = jnp.asarray([u for _, u in cfg.events.codes()] or [-1], jnp.int32)
-    which = out.get("event", jnp.full(status.shape, -1, jnp.int32))
+    which = out["event"]
     res = dict(
         t_final=t_end,
         x_final=x_end,
@@ -267,8 +267,9 @@ def _batch_size(x: np.ndarray, p: dict, schedules: Mapping) -> int:
     return distinct.pop() if distinct else 1
 
 
-def _pad(a, n: int, axis_batched: bool):
-    if not axis_batched or a.shape[0] == n:
+def _pad(a, n: int):
+    """``a`` with its last row repeated to ``n`` rows (one shape for every chunk)."""
+    if a.shape[0] == n:
         return a
     reps = n - a.shape[0]
     return jnp.concatenate([a, jnp.repeat(a[-1:], reps, axis=0)], axis=0)
@@ -419,9 +420,9 @@ def ensemble(
 
     def solve_chunk(start):
         stop = min(start + chunk, N)
-        qc = jax.tree.map(lambda a, b: _pad(a[start:stop], chunk, True) if b else a,
+        qc = jax.tree.map(lambda a, b: _pad(a[start:stop], chunk) if b else a,
                           q, q_batched)
-        out = _solve(cfg, qc, q_batched, _pad(x[start:stop], chunk, True), consts,
+        out = _solve(cfg, qc, q_batched, _pad(x[start:stop], chunk), consts,
                      jnp.int32(stop - start), t0_, t1_, ts, rtol_, atol_, rt_)
         out = jax.block_until_ready(out)
         work = int(out.pop("work"))

@@ -147,7 +147,9 @@ def _rms(x):
 
 
 def initial_step(F, t0, y0, f0, rtol, atol, order):
-    """Hairer's starting step size (as diffrax's ``PIDController``), all lanes at once."""
+    """Hairer's starting step size (Hairer, Norsett & Wanner I, II.4), all lanes at once.
+    diffrax's ``diffeqsolve`` chose a different first step on the test problem, so step
+    counts equal diffrax's only from the same first step (tested that way)."""
     scale = atol + jnp.abs(y0) * rtol
     d0 = _rms(y0 / scale)
     d1 = _rms(f0 / scale)
