@@ -11,8 +11,12 @@ Layout of one branch computation (all inside one jitted function):
 3. end point: refined exactly onto the parameter end or the singular boundary;
 4. events: sign changes of the stored test functions, bracketed between consecutive points,
    each refined by a bounded Illinois (secant/bisection) iteration whose candidates are
-   Newton-corrected onto the branch. Under ``vmap`` all lanes run the same number of
-   iterations of each loop (lock-step); the per-lane counts are in ``stats``.
+   Newton-corrected onto the branch. All detectors share one refinement loop over a lane's
+   candidates in order along the branch (the test of each is selected by data): one
+   corrector in the compiled program instead of one per detector, and a lane's events
+   cost the sum of their iterations, not the sum over detectors of the slowest lane's.
+   Under ``vmap`` all lanes run the same number of iterations of each loop (lock-step);
+   the per-lane counts are in ``stats``.
 """
 
 from __future__ import annotations
@@ -536,64 +540,64 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     nu_a, nu_b = NU[:-1], NU[1:]
     eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
     dstab = nu_a != nu_b
-    # Detectors, each refined by its own loop with its own test function (so each Illinois
-    # iteration evaluates only what that test needs: under vmap a dynamic switch between
-    # tests would evaluate all of them). The Hopf point is detected by its test function
-    # and a change of the unstable count, and refined on the real part closest to zero
-    # (the Hopf test also vanishes at neutral saddles).
+    # The detectors: a mask of the intervals where each fires. The Hopf point is detected
+    # by its test function and a change of the unstable count, and refined on the real part
+    # closest to zero (the Hopf test also vanishes at neutral saddles).
     model = prob.model
 
-    def t_fold(c, v, t0):
-        return c.tangent(v, t0)[0][n]
-
-    def t_bp(c, v, t0):
-        return c.tangent(v, t0)[2]
-
-    def t_crit(c, v, t0):
-        _, A = value_and_jacobian(c.F, v)
-        re = jnp.real(eigvals(c.jac_orig(v, A)))
-        return re[jnp.argmin(jnp.abs(re))]
-
-    def t_type(c, v, t0):
-        _, A = value_and_jacobian(c.F, v)
-        return c.type_test(c.jac_orig(v, A))
-
-    def t_dom(c, v, t0):
-        return c.domain(v)
-
-    dets = [(K_FOLD, t_fold, None, sc[:, C_FOLD], "fold"),
-            (K_HOPF, t_crit, None, sc[:, C_HOPF] & eig_ok & dstab, "hopf"),
-            (K_BP, t_bp, None, sc[:, C_BP], "branch_point"),
-            (K_STAB, t_crit, None, eig_ok & dstab, "stability"),
-            (K_TYPE, t_type, None, sc[:, C_TYPE] & eig_ok, "type")]
-    dets = [d[:4] for d in dets if d[4] in prob.detect]
+    # (kind code, test, mask over the intervals (S - 1, width), detector name)
+    dets = [(K_FOLD, "fold", sc[:, C_FOLD:C_FOLD + 1], "fold"),
+            (K_HOPF, "crit", (sc[:, C_HOPF] & eig_ok & dstab)[:, None], "hopf"),
+            (K_BP, "bp", sc[:, C_BP:C_BP + 1], "branch_point"),
+            (K_STAB, "crit", (eig_ok & dstab)[:, None], "stability"),
+            (K_TYPE, "type", (sc[:, C_TYPE] & eig_ok)[:, None], "type")]
+    dets = [d[:3] for d in dets if d[3] in prob.detect]
     if prob.through_singular:
-        dets.append((K_BOUNDARY, t_dom, None, sc[:, C_DOM]))
+        dets.append((K_BOUNDARY, "dom", sc[:, C_DOM:C_DOM + 1]))
     if L and "levels" in prob.detect:
-        # all level functions share two loops (crossings, touches); the level index of an
-        # event is data, and evaluating every level function is cheap
-        def g_all(c, v):
-            return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
-                              for lev in prob.levels])
-
-        def t_lev(c, v, t0, jl):
-            return g_all(c, v)[jl]
-
-        def t_touch(c, v, t0, jl):
-            t = c.tangent(v, t0)[0]
-            return jnp.stack(c.level_slopes(v, t))[jl]
-
         cg = slice(C_LEV, C_LEV + L)
         cd = slice(C_LEV + L, C_LEV + 2 * L)
         # at a singular end point the end-of-branch check below reports the levels reached
         # there (refining onto r = 0 on the original field would be ill-conditioned)
         last = (idx + 2 == count)[:, None]
         at_end = bnd_end & last & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol)
-        dets.append((K_LEVEL, t_lev, "levels", sc[:, cg] & ~at_end))
+        dets.append((K_LEVEL, "lev", sc[:, cg] & ~at_end))
         small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
         if any(lev.touch for lev in prob.levels):
-            dets.append((-K_LEVEL, t_touch, "levels",
-                         sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
+            dets.append((-K_LEVEL, "touch", sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
+
+    def g_all(c, v):
+        return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
+                          for lev in prob.levels])
+
+    tests = {d[1] for d in dets}
+
+    def test(c, v, t0, d, jl, ref):
+        """The test function of detector ``d`` (data) at ``v``: under vmap a switch would
+        evaluate every branch anyway, so the tests the detectors need are computed once
+        (sharing the tangent and the Jacobian) and the one of ``d`` is selected."""
+        out = {}
+        if tests & {"fold", "bp", "touch"}:
+            t, A, bp = c.tangent(v, t0)
+            out.update(fold=t[n], bp=bp)
+        elif tests & {"crit", "type"}:
+            _, A = value_and_jacobian(c.F, v)
+        if tests & {"crit", "type"}:
+            J = c.jac_orig(v, A)
+        if "crit" in tests:
+            re = jnp.real(eigvals(J))
+            out["crit"] = re[jnp.argmin(jnp.abs(re))]
+        if "type" in tests:
+            out["type"] = _Ctx(prob, c.p, st, pair_ref=ref).type_test(J)
+        if "dom" in tests:
+            out["dom"] = c.domain(v)
+        jl0 = jnp.maximum(jl, 0)
+        if "lev" in tests:
+            out["lev"] = g_all(c, v)[jl0]
+        if "touch" in tests:
+            out["touch"] = jnp.stack(c.level_slopes(v, t))[jl0]
+        vals = jnp.stack([jnp.asarray(out[dt[1]], jnp.float64) for dt in dets])
+        return vals[d]
 
     empty = Events(
         kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
@@ -602,62 +606,62 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         level=jnp.full((E,), -1, jnp.int32), step=jnp.full((E,), -1, jnp.int32),
         count=jnp.zeros((), jnp.int32),
     )
-    per_det, n_ref = [], jnp.zeros((), jnp.int32)
-    for kind0, test, lev_kind, mask in dets:
-        has_lev = lev_kind == "levels"
-        width = L if has_lev else 1
-        flat = mask.reshape(-1)
+    if not dets:
+        ev, n_ref = empty, jnp.zeros((), jnp.int32)
+    else:
+        # All detectors share one refinement loop: the candidates in order along the branch
+        # (then detector order, then level), the first E of them. Columns of M: the
+        # detectors' widths side by side; per column its detector and level index.
+        M = jnp.concatenate([d[2] for d in dets], axis=1)
+        W = M.shape[1]
+        col_det = jnp.array([k for k, d in enumerate(dets) for _ in range(d[2].shape[1])],
+                            jnp.int32)
+        col_lev = jnp.array([j if d[1] in ("lev", "touch") else -1 for d in dets
+                             for j in range(d[2].shape[1])], jnp.int32)
+        kinds = jnp.array([d[0] for d in dets], jnp.int32)
+        type_det = jnp.array([d[1] == "type" for d in dets])
+        flat = M.reshape(-1)
         found = jnp.nonzero(flat, size=E, fill_value=0)[0].astype(jnp.int32)
         n_d = jnp.minimum(jnp.sum(flat), E).astype(jnp.int32)
-        is_type = kind0 == K_TYPE
 
-        def refine_one(k, carry, test=test, kind0=kind0, has_lev=has_lev, width=width,
-                       is_type=is_type, found=found):
+        def refine_one(k, carry):
             ev, n_it = carry
-            step, jl = found[k] // width, found[k] % width
-            tst = (lambda c, w, t0: test(c, w, t0, jl)) if has_lev else test
-            jl = jl if has_lev else jnp.int32(-1)
+            step, col = found[k] // W, found[k] % W
+            d, jl = col_det[col], col_lev[col]
+            kind0 = kinds[d]
             u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
-            ctx_k = ctx
-            if is_type:
-                # the real eigenvalue at the bracket end that has a complex pair
-                l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
-                cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
-                lc = jnp.where(cplx0, l0, l1)
-                ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
-                ctx_k = _Ctx(prob, ctx.p, st, pair_ref=ref)
+            # the type test: the real eigenvalue at the bracket end that has a complex pair
+            l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
+            cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
+            lc = jnp.where(cplx0, l0, l1)
+            ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
             v, t, conv, it, _ = _refine(
-                ctx_k, u0, t0, u1, lambda w: tst(ctx_k, w, t0), is_type and model.n > 3,
-                st.refine_iters)
+                ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
+                type_det[d] & (model.n > 3), st.refine_iters)
             if prob.spectral:
                 _, A = value_and_jacobian(ctx.F, v)
                 lam = eigvals(ctx.jac_orig(v, A))
             else:
                 lam = jnp.full((n,), jnp.nan * (1 + 1j))
             lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
-            kind = jnp.int32(abs(kind0))
-            if kind0 < 0:  # a touch counts only where the level is (nearly) reached
-                g = g_all(ctx, v)[jl]
-                kind = jnp.where(jnp.abs(g) <= st.touch_tol, kind, 0)
+            kind = jnp.abs(kind0)
+            if L:  # a touch counts only where the level is (nearly) reached
+                g = g_all(ctx, v)[jnp.maximum(jl, 0)]
+                kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)
             ev = Events(
                 kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
                 x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
                 bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
                 converged=ev.converged.at[k].set(conv),
-                level=ev.level.at[k].set(jnp.asarray(jl, jnp.int32)),
+                level=ev.level.at[k].set(jl),
                 step=ev.step.at[k].set(step), count=ev.count,
             )
             return ev, n_it + it
 
-        ev_d, it_d = lax.fori_loop(0, n_d, refine_one, (empty, jnp.zeros((), jnp.int32)))
-        per_det.append(ev_d)
-        n_ref = n_ref + it_d
-    # merge: in order along the branch (then detector order), the first E
-    allev = jax.tree.map(lambda *z: jnp.concatenate(z) if z[0].ndim else z[0], *per_det)
-    key = jnp.where(allev.kind > 0, allev.step, S + 1) * (len(dets) + 1) + jnp.repeat(
-        jnp.arange(len(dets)), E)
-    order = jnp.argsort(key, stable=True)[:E]
-    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, allev)
+        ev, n_ref = lax.fori_loop(0, n_d, refine_one, (empty, jnp.zeros((), jnp.int32)))
+    # rejected touches (kind 0) out, order kept
+    order = jnp.argsort(ev.kind <= 0, stable=True)
+    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, ev)
     n_found = jnp.sum(ev.kind > 0).astype(jnp.int32)
 
     # end-of-branch events: the singular boundary, and levels reached exactly there
