@@ -4,7 +4,8 @@ Public API:
 
 - models: :class:`Model`, :class:`Param`, :func:`get_model`, :func:`register`, the built-ins
   ``paper2d``, ``paper3d``, ``paper2d_rt``, ``paper3d_rt`` and :data:`MODELS`;
-- continuation: :func:`continuation`, :class:`ContinuationProblem`, :class:`Settings`,
+- continuation: :func:`continuation` (and :func:`continuation_batch`, a batch of lanes
+  traced once), :class:`ContinuationProblem`, :class:`Settings`,
   :class:`Branch`, :func:`find_equilibrium`;
 - sweeps: :func:`sweep` (grids over parameters, the reachable engagement set);
 - ensembles and time simulation: the :mod:`jaxpursuit.simulate` module;
@@ -25,6 +26,7 @@ from .branch import (  # noqa: E402
     Level,
     Settings,
     continuation,
+    continuation_batch,
     find_equilibrium,
     status_message,
 )
@@ -49,6 +51,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "continuation",
+    "continuation_batch",
     "ContinuationProblem",
     "Settings",
     "Branch",

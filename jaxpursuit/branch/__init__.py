@@ -32,6 +32,7 @@ from ._result import (
 
 __all__ = [
     "continuation",
+    "continuation_batch",
     "ContinuationProblem",
     "Settings",
     "Branch",
@@ -96,12 +97,11 @@ def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
     return x, conv
 
 
-@functools.lru_cache(maxsize=64)
-def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both: bool):
-    """The batched branch computation for one static configuration, with a vmap rule:
-    ``jax.vmap`` (nested or not) of a continuation flattens into one lock-step batch."""
+def _lanes(problem: ContinuationProblem, both: bool):
+    """The batched branch computation (every argument with a leading lane axis ``B``):
+    ``run_batch``, and with ``both`` the two directions as one batch of ``2 B`` lanes,
+    stitched."""
 
-    @custom_vmap
     def run(st, x0, p, start, stop, d, lo, hi):
         if not both:
             return run_batch(problem, st, x0, p, start, stop, d, lo, hi)
@@ -112,6 +112,15 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
         fwd = jax.tree.map(lambda z: z[:B], out)
         bwd = jax.tree.map(lambda z: z[B:], out)
         return jax.vmap(_stitch)(bwd, fwd)
+
+    return run
+
+
+@functools.lru_cache(maxsize=64)
+def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both: bool):
+    """:func:`_lanes` with a vmap rule: ``jax.vmap`` (nested or not) of a continuation
+    flattens into one lock-step batch."""
+    run = custom_vmap(_lanes(problem, both))
 
     @run.def_vmap
     def _rule(axis_size, in_batched, st, x0, p, start, stop, d, lo, hi):
@@ -215,13 +224,101 @@ def continuation(
         refined events and stats. Vmappable over ``start``, ``stop``, ``x0`` and the
         entries of ``params``.
     """
+    problem, settings, both = _setup(problem, param, levels, through_singular, settings,
+                                     direction)
+    given = _check_args(problem, start, stop, params, bounds)
+    lane = _lane_args(problem, start, stop, given, x0, direction, bounds)
+    x0, p, start, stop, dir_sign, lo, hi = lane
+    return _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi)
+
+
+def continuation_batch(
+    problem: ContinuationProblem | Model | str,
+    start,
+    stop,
+    *,
+    params: dict | None = None,
+    x0=None,
+    settings: Settings | None = None,
+    direction: int | str = 1,
+    param: str | None = None,
+    levels=None,
+    through_singular: bool = False,
+    bounds=None,
+) -> Branch:
+    """A batch of branches: :func:`continuation` over a leading lane axis.
+
+    The same branches as ``jax.vmap`` of :func:`continuation` (the same lock-step batch),
+    traced once instead of twice (a ``vmap`` of a jitted function traces it for one lane
+    first): what sweeps use, where compile time counts.
+
+    Arguments:
+        problem, direction, param, levels, through_singular: as for
+            :func:`continuation` (the same for every lane).
+        settings: :class:`Settings`, shared, or with array fields of shape ``(B,)``
+            (per-lane tolerances and steps; the static fields are shared).
+        start, stop: the parameter range of each lane: arrays of shape ``(B,)`` or scalars.
+        params: name -> value, each of shape ``(B,)`` or a scalar (shared).
+        x0: start guesses, an array of shape ``(B, model.n)`` or ``(model.n,)`` (default:
+            the model's closed form or guess per lane).
+        bounds: ``(lo, hi)``, each of shape ``(B,)`` or a scalar.
+
+    Returns:
+        a :class:`Branch` whose arrays have the leading lane axis ``B``.
+    """
+    problem, settings, both = _setup(problem, param, levels, through_singular, settings,
+                                     direction)
+    given = _check_args(problem, start, stop, params, bounds)
+    lanes = {"start": start, "stop": stop, **{f"p:{k}": v for k, v in given.items()}}
+    if bounds is not None:
+        lanes.update(lo=bounds[0], hi=bounds[1])
+    if x0 is not None:
+        lanes["x0"] = x0
+    lanes = {k: jnp.asarray(v, jnp.float64) for k, v in lanes.items()}
+    shapes = {k: v.shape[:1] for k, v in lanes.items() if v.ndim > (1 if k == "x0" else 0)}
+    sizes = {sh[0] for sh in shapes.values()}
+    if len(sizes) != 1:
+        raise ModelError("continuation_batch needs at least one array argument, and all "
+                         f"array arguments with the same leading lane axis; got {shapes}")
+    (B,) = sizes
+    for z in jax.tree.leaves(settings):
+        if jnp.ndim(z) not in (0, 1) or (jnp.ndim(z) == 1 and jnp.shape(z)[0] != B):
+            raise ModelError(f"settings fields must be scalars or have the lane axis ({B},); "
+                             f"got shape {jnp.shape(z)}")
+    axes = tuple(sorted((k, 0 if k in shapes else None) for k in lanes))
+    return _run_lanes(problem, settings, lanes, axes, direction, both)
+
+
+@eqx.filter_jit
+def _run_lanes(problem, settings, lanes, axes, direction, both):
+    axes = dict(axes)
+    B = next(lanes[k].shape[0] for k, a in axes.items() if a == 0)
+
+    def lane(a):
+        q = {k[2:]: v for k, v in a.items() if k.startswith("p:")}
+        b = (a["lo"], a["hi"]) if "lo" in a else None
+        return _lane_args(problem, a["start"], a["stop"], q, a.get("x0"), direction, b)
+
+    x0, p, start, stop, dir_sign, lo, hi = jax.vmap(lane, in_axes=(axes,))(lanes)
+    st = jax.tree.map(lambda z: jnp.broadcast_to(jnp.asarray(z), (B,)), settings)
+    return _lanes(problem, both)(st, x0, p, start, stop, dir_sign, lo, hi)
+
+
+def _setup(problem, param, levels, through_singular, settings, direction):
     if not isinstance(problem, ContinuationProblem):
         if param is None:
             raise ModelError("give param= (the continuation parameter) with a model")
         problem = ContinuationProblem(problem, param, levels, through_singular)
-    model = problem.model
     settings = Settings() if settings is None else settings
     settings.check()
+    if direction not in (1, -1, "both"):
+        raise ValueError(f"direction must be 1, -1 or 'both', got {direction!r}")
+    return problem, settings, direction == "both"
+
+
+def _check_args(problem, start, stop, params, bounds):
+    """The checks of concrete arguments (scalars or arrays); returns the given params."""
+    model = problem.model
     given = dict(params or {})
     if problem.param in given:
         raise ModelError(
@@ -233,6 +330,19 @@ def continuation(
             raise ModelError(f"{name} = {v} must be a finite value of {problem.param!r}")
     if _concrete(start):
         model.check_value(problem.param, start)
+    if bounds is not None:
+        lo, hi = bounds
+        if _concrete(lo) and _concrete(hi) and _concrete(start) and not np.all(
+                (np.asarray(lo) <= np.asarray(start)) & (np.asarray(start) <= np.asarray(hi))):
+            raise ModelError(f"bounds ({np.min(lo):g}, {np.max(hi):g}) must contain start = "
+                             f"{np.min(start):g}" + ("" if np.ndim(start) == 0 else " ..."))
+    model.parameters(given)  # names and ranges of concrete values
+    return given
+
+
+def _lane_args(problem, start, stop, given, x0, direction, bounds):
+    """One lane's arguments of the branch computation (may be traced)."""
+    model = problem.model
     p = model.parameters(given)
     start = jnp.asarray(start, jnp.float64)
     stop = jnp.asarray(stop, jnp.float64)
@@ -240,19 +350,12 @@ def continuation(
         x0 = start_state(model, p, problem.param, start)
     else:
         x0 = model.state_vector(x0)
-    if direction not in (1, -1, "both"):
-        raise ValueError(f"direction must be 1, -1 or 'both', got {direction!r}")
-    both = direction == "both"
-    dir_sign = jnp.float64(1.0 if both else float(direction))
+    dir_sign = jnp.float64(1.0 if direction == "both" else float(direction))
     if bounds is None:
         lo, hi = jnp.minimum(start, stop), jnp.maximum(start, stop)
     else:
         lo, hi = (jnp.asarray(b, jnp.float64) for b in bounds)
-        if _concrete(lo) and _concrete(hi) and _concrete(start) and not (
-                float(lo) <= float(start) <= float(hi)):
-            raise ModelError(f"bounds ({float(lo):g}, {float(hi):g}) must contain start = "
-                             f"{float(start):g}")
-    return _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi)
+    return x0, p, start, stop, dir_sign, lo, hi
 
 
 _ = (math, NOT_RUN)

@@ -16,6 +16,7 @@ from ..branch import (
     ContinuationProblem,
     Settings,
     continuation,
+    continuation_batch,
     parse_level,
     status_message,
 )
@@ -254,8 +255,8 @@ def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c
     stops = jnp.asarray([tr(cont, lo), tr(cont, hi)], jnp.float64)
     fixed_j = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
     # both halves may use the whole range (a curve that turns back, e.g. at a cusp)
-    B = jax.vmap(lambda s: continuation(prob, start, s, params=fixed_j, x0=y0,
-                                        settings=settings, bounds=(stops[0], stops[1])))(stops)
+    B = continuation_batch(prob, start, stops, params=fixed_j, x0=y0, settings=settings,
+                           bounds=(stops[0], stops[1]))
     return prob, aug, B, logs, cn
 
 

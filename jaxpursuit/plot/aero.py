@@ -119,21 +119,10 @@ def reachable_sets(a, omega, sets=("paper", "textbook", "F18-SA"), available: fl
 
 
 @functools.lru_cache(maxsize=1)
-def _lanes_fn():
-    import jax
+def _problem():
+    from ..branch import ContinuationProblem
 
-    from ..branch import ContinuationProblem, continuation
-
-    prob = ContinuationProblem(aero.aero3d, "eta")
-
-    @jax.jit
-    def run(settings, params, start, stop):
-        def one(st, p, s0, s1):
-            return continuation(prob, s0, s1, params=p, settings=st)
-
-        return jax.vmap(one)(settings, params, start, stop)
-
-    return run
+    return ContinuationProblem(aero.aero3d, "eta")
 
 
 def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_max=None,
@@ -160,7 +149,7 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
     import jax
     import jax.numpy as jnp
 
-    from ..branch import Settings
+    from ..branch import Settings, continuation_batch
 
     model = aero.aero3d
     a, omega = np.broadcast_arrays(np.atleast_1d(np.asarray(a, float)),
@@ -173,7 +162,6 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
                                      float), (n,))
     fixed = {**aero.PARAMETER_SETS[set_name], **(params or {})}
     model.parameters({**fixed, "a": a, "omega": omega})  # checks names and ranges
-    run = _lanes_fn()
     base = Settings(max_steps=256, max_events=16)
     out = {"eta_min": [], "x": [], "status": [], "branches": []}
     out.update({f"margin_{c}": [] for c in model.constraints})
@@ -184,7 +172,8 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
         P = {k: jnp.broadcast_to(v, (batch,)) for k, v in p.items()}
         st = jax.tree.map(lambda z: jnp.broadcast_to(z, (batch,)), base)
         st = eqx.tree_at(lambda s: s.ds_max, st, jnp.asarray(dsm[idx]))
-        B = run(st, P, jnp.asarray(start[idx]), jnp.asarray(stop[idx]))
+        B = continuation_batch(_problem(), jnp.asarray(start[idx]), jnp.asarray(stop[idx]),
+                               params=P, settings=st)
         kinds = np.asarray(B.events.kind)
         m = (kinds == 7)  # the singular boundary: the engagement k = 1, r = 0
         has = m.any(axis=1)

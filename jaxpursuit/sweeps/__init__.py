@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..batch import ChunkStore, Grid, GridError, run_chunked
-from ..branch import STATUS, ContinuationProblem, Settings, continuation
+from ..branch import STATUS, ContinuationProblem, Settings, continuation_batch
 from ..branch._engine import K_BOUNDARY, K_LEVEL, K_TYPE
 from ..models import ModelError, get_model
 from ..stability import TYPES, classify
@@ -68,7 +68,7 @@ def sweep_settings(max_events: int = 5) -> Settings:
             values needs 5).
 
     Returns:
-        ``Settings(max_steps=64, ds=0.05, ds_max=0.2, refine_tol=1e-11, max_events=...)``:
+        ``Settings(max_steps=64, ds=0.05, ds_max=0.1, refine_tol=1e-11, max_events=...)``:
         long steps (a sweep reports event values, not the curve between them; the angle
         and Newton step control still bound every step) and events refined to 1e-11
         relative (AUTO-07p refines the engagement fold to 1e-10).
@@ -102,7 +102,7 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         progress: a line per chunk on stderr (or a callable, see
             :func:`jaxpursuit.batch.run_chunked`).
         settings: continuation :class:`Settings` (default: ``max_steps=64, ds=0.05,
-            ds_max=0.2, refine_tol=1e-11``, enough event slots for the levels and recorded
+            ds_max=0.1, refine_tol=1e-11``, enough event slots for the levels and recorded
             values: long steps, events refined to 1e-11 relative).
 
     Returns:
@@ -149,7 +149,7 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     # a sweep needs no diagram-sized buffers: memory traffic of the point buffers is a large
     # share of the cost (a lane that needs more is flagged max_steps, never silently cut).
     # It reports event values, not the curve between them, so its steps may be long
-    # (ds_max 0.2; the angle and Newton step control still bound them) and its events are
+    # (ds_max 0.1; the angle and Newton step control still bound them) and its events are
     # refined to 1e-11 relative (AUTO-07p's engagement fold: 1e-10): on the paper's model
     # half the main-loop iterations and refinement iterations of the diagram defaults, the
     # same eta_min to 2e-16 and the focus/node throttle to 4e-12
@@ -284,12 +284,11 @@ def _chunk(static, vals, fixed, start, stop, settings):
     model, param = problem.model, problem.param
     rec = rec_idx
     start_f, stop_f = start, stop
-    def one(v):
-        s0 = start_fn(model.parameters({**fixed, **v})) if start_fn else start_f
-        return continuation(problem, s0, stop_f, params={**fixed, **v},
-                            settings=settings)
-
-    B = jax.vmap(one)(vals)
+    if start_fn:
+        s0 = jax.vmap(lambda v: start_fn(model.parameters({**fixed, **v})))(vals)
+    else:
+        s0 = jnp.broadcast_to(start_f, next(iter(vals.values())).shape)
+    B = continuation_batch(problem, s0, stop_f, params={**fixed, **vals}, settings=settings)
     ev = B.events
     if kind == "level":
         m_eng = (ev.kind == K_LEVEL) & (ev.level == engage_idx)

@@ -144,6 +144,11 @@ def test_batch_over_start_points_and_lane_status():
                                  settings=jp.Settings(ds=-1.0)), "'ds'"),
         (lambda: jp.continuation("paper3d", 0.3, 1.0, param="eta", levels=["q=1"]),
          "unknown name 'q'"),
+        (lambda: jp.continuation_batch("paper3d", [0.3, 0.4], 1.0, param="eta",
+                                       params={"a": [100.0, 200.0, 300.0]}),
+         "same leading lane axis"),
+        (lambda: jp.continuation_batch("paper3d", [0.3, 0.4], 1.0, param="eta",
+                                       params={"omega": [0.1, -0.2]}), "'omega'"),
     ],
 )
 def test_bad_input_clear_errors(call, match):
