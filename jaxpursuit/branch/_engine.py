@@ -28,6 +28,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
+from .._bracket import illinois_update, secant_point
 from ..linalg import char_poly, cofactor_kernel, det, discriminant, eigvals, hopf_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
@@ -298,21 +299,13 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
 
     def body(c):
         s_lo, f_lo, s_hi, f_hi, side, v_prev, _, _, it, _, s_last, _ = c
-        denom = f_hi - f_lo
-        s_sec = (s_lo * f_hi - s_hi * f_lo) / jnp.where(denom == 0, 1.0, denom)
-        mid = 0.5 * (s_lo + s_hi)
-        ok = (denom != 0) & (s_sec > s_lo) & (s_sec < s_hi) & jnp.isfinite(s_sec)
-        s = jnp.where(bisect | ~ok, mid, s_sec)
+        s_sec, ok = secant_point(s_lo, s_hi, f_lo, f_hi)
+        s = jnp.where(bisect, 0.5 * (s_lo + s_hi), s_sec)
         guess = u0 + (s / s1) * (u1 - u0)
         v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
         fv = test_fn(v)
-        lo_side = (fv < 0) == (f_lo < 0)
-        # Illinois: halve the retained end's value when the same end moves twice
-        f_hi_new = jnp.where(lo_side, jnp.where(side < 0, 0.5 * f_hi, f_hi), fv)
-        f_lo_new = jnp.where(lo_side, fv, jnp.where(side > 0, 0.5 * f_lo, f_lo))
-        s_lo_new = jnp.where(lo_side, s, s_lo)
-        s_hi_new = jnp.where(lo_side, s_hi, s)
-        side_new = jnp.where(lo_side, -1, 1).astype(jnp.int32)
+        s_lo_new, s_hi_new, f_lo_new, f_hi_new, side_new = illinois_update(
+            s_lo, s_hi, f_lo, f_hi, side, s, fv)
         # converged: the bracket is closed, or a secant step (superlinear) moved less than
         # the tolerance; bisection steps only close the bracket
         small_step = ~bisect & ok & (jnp.abs(s - s_last) <= tol)

@@ -41,6 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._bracket import illinois_update, secant_point
 from ..models import ModelError
 from ._events import FAILED, FINISHED, MAX_STEPS
 
@@ -420,16 +421,8 @@ def _locate_events(st, out, conds, dirs, codes, p, p_axes, save_taus, save, root
 
             def body(c):
                 lo, hi, glo, ghi, side, it = c
-                x = hi - ghi * (hi - lo) / (ghi - glo)
-                x = jnp.where((x > lo) & (x < hi), x, 0.5 * (lo + hi))
-                gx = g(x)
-                pos = gx > 0
-                lo2 = jnp.where(pos, x, lo)
-                hi2 = jnp.where(pos, hi, x)
-                glo2 = jnp.where(pos, gx, jnp.where(side == -1, glo * 0.5, glo))
-                ghi2 = jnp.where(pos, jnp.where(side == 1, ghi * 0.5, ghi), gx)
-                side2 = jnp.where(pos, 1, -1).astype(jnp.int32)
-                return lo2, hi2, glo2, ghi2, side2, it + 1
+                x, _ = secant_point(lo, hi, glo, ghi)
+                return (*illinois_update(lo, hi, glo, ghi, side, x, g(x)), it + 1)
 
             init = (ta, tb, sgn * ca[i], sgn * cb[i], jnp.int32(0), jnp.int32(0))
             lo, hi, _, _, _, _ = jax.lax.while_loop(cond, body, init)
