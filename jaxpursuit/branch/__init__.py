@@ -139,7 +139,9 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
 
 
 @eqx.filter_jit
-def _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi):
+def _run(problem, settings, start, stop, given, x0, direction, bounds, both):
+    x0, p, start, stop, dir_sign, lo, hi = _lane_args(problem, start, stop, given, x0,
+                                                      direction, bounds)
     run = _runner(problem, settings.max_steps, settings.max_events, both)
     one = lambda z: jnp.asarray(z)[None]  # noqa: E731
     out = run(jax.tree.map(one, settings), one(x0), jax.tree.map(one, p), one(start),
@@ -227,9 +229,13 @@ def continuation(
     problem, settings, both = _setup(problem, param, levels, through_singular, settings,
                                      direction)
     given = _check_args(problem, start, stop, params, bounds)
-    lane = _lane_args(problem, start, stop, given, x0, direction, bounds)
-    x0, p, start, stop, dir_sign, lo, hi = lane
-    return _run(problem, settings, x0, p, start, stop, dir_sign, both, lo, hi)
+    # the lane's set-up (start state, bounds) is compiled with the branch, as in
+    # continuation_batch: no op-by-op work per call
+    f64 = lambda z: jnp.asarray(z, jnp.float64)  # noqa: E731
+    x0 = None if x0 is None else problem.model.state_vector(x0)
+    bounds = None if bounds is None else tuple(f64(b) for b in bounds)
+    return _run(problem, settings, f64(start), f64(stop), {k: f64(v) for k, v in given.items()},
+                x0, direction, bounds, both)
 
 
 def continuation_batch(

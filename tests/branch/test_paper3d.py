@@ -131,26 +131,28 @@ def test_vmap_equals_single():
         return jp.continuation(prob, 0.05, 1.0, params={"a": a, "omega": w}, settings=settings)
 
     B = jax.vmap(one)(a, w)
-    # the batched entry point (traced once) computes the same batch to round-off (its lane
-    # set-up is compiled with the branch: the start states differ in the last bits, which
-    # the eigenvalues near r = 0, of size 1/r, amplify to 2e-12)
+    # the batched entry point (traced once) computes the same batch, bit for bit
     Bb = jp.continuation_batch(prob, 0.05, 1.0, params={"a": a, "omega": w},
                                settings=settings)
+    for x, y in zip(jax.tree.leaves(B), jax.tree.leaves(Bb)):
+        assert np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
     for i in range(4):
         b = one(a[i], w[i])
-        for bi, tol in ((jax.tree.map(lambda z: z[i], B), 1e-12),
-                        (jax.tree.map(lambda z: z[i], Bb), 1e-11)):
-            assert int(b.count) == int(bi.count) and int(b.status) == int(bi.status)
-            c = int(b.count)
-            assert np.max(np.abs(np.asarray(b.x)[:c] - np.asarray(bi.x)[:c])) < 1e-12
-            assert np.max(np.abs(np.asarray(b.param)[:c] - np.asarray(bi.param)[:c])) < 1e-12
-            ok = np.asarray(b.x)[:c, 0] > 1e-2
-            la, lb = np.asarray(b.eigvals)[:c][ok], np.asarray(bi.eigvals)[:c][ok]
-            assert np.max(np.abs(la - lb) / (1 + np.abs(la))) < tol
-            ea, eb = b.event_list(), bi.event_list()
-            assert [e["kind"] for e in ea] == [e["kind"] for e in eb]
-            for x, y in zip(ea, eb):
-                assert x["param"] == pytest.approx(y["param"], abs=1e-12)
+        bi = jax.tree.map(lambda z: z[i], B)
+        assert int(b.count) == int(bi.count) and int(b.status) == int(bi.status)
+        c = int(b.count)
+        assert np.max(np.abs(np.asarray(b.x)[:c] - np.asarray(bi.x)[:c])) < 1e-12
+        assert np.max(np.abs(np.asarray(b.param)[:c] - np.asarray(bi.param)[:c])) < 1e-12
+        # near r = 0 the eigenvalues grow like 1/r and amplify the last-bit differences of
+        # the states (a batch of 1 and of 4 vectorise differently) to 2e-12 at r = 0.02
+        r = np.asarray(b.x)[:c, 0]
+        la, lb = np.asarray(b.eigvals)[:c], np.asarray(bi.eigvals)[:c]
+        rel = np.abs(la - lb) / (1 + np.abs(la))
+        assert np.max(rel[r > 0.05]) < 1e-12 and np.max(rel[r > 1e-2]) < 1e-10
+        ea, eb = b.event_list(), bi.event_list()
+        assert [e["kind"] for e in ea] == [e["kind"] for e in eb]
+        for x, y in zip(ea, eb):
+            assert x["param"] == pytest.approx(y["param"], abs=1e-12)
         # and each lane is right: engagement at eta_e = C2/C1 of its own (a, omega)
         cst = jp.constants(jp.paper3d.parameters(a=a[i], omega=w[i]))
         bnd = b.events_of("boundary")[0]["param"]
