@@ -70,6 +70,21 @@ def test_recorded_equilibria(ds):
         assert np.all(ds["n_unstable"].isel(eta_rec=j).values[ok] == 0)
 
 
+def test_failed_lanes_only_in_their_own_cells(ds):
+    """omega = 1e-4: at the start throttle the pursuer is already faster than the target
+    (no equilibrium), so those lanes fail to start; they are flagged and NaN, and the
+    other lanes of the same chunk are the fixture's values bit for bit."""
+    ia, iw = [0, 5], [3, 6]
+    bad = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[ia], "omega": [1e-4, W[3], W[6]]}, **KW)
+    st = bad["status"].values
+    assert np.all(st[:, 0] == jp.STATUS.index("start_failed"))
+    assert np.all(np.isnan(bad["eta_min"].values[:, 0]))
+    assert np.all(bad["feasible"].values[:, 0] == -1)
+    ref = ds.isel(a=ia, omega=iw)
+    for name in ("eta_min", "feasible", "eta_focus_node", "status", "n_steps", "k"):
+        assert np.array_equal(bad[name].values[:, 1:], ref[name].values, equal_nan=True), name
+
+
 def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
     out = tmp_path / "s.nc"
 
