@@ -170,8 +170,7 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
         p = model.parameters({**fixed, "a": a[idx], "omega": omega[idx]})
         p.pop("eta")
         P = {k: jnp.broadcast_to(v, (batch,)) for k, v in p.items()}
-        st = jax.tree.map(lambda z: jnp.broadcast_to(z, (batch,)), base)
-        st = eqx.tree_at(lambda s: s.ds_max, st, jnp.asarray(dsm[idx]))
+        st = eqx.tree_at(lambda s: s.ds_max, base, jnp.asarray(dsm[idx]))  # per lane
         B = continuation_batch(_problem(), jnp.asarray(start[idx]), jnp.asarray(stop[idx]),
                                params=P, settings=st)
         kinds = np.asarray(B.events.kind)

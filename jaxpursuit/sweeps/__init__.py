@@ -284,10 +284,8 @@ def _chunk(static, vals, fixed, start, stop, settings):
     model, param = problem.model, problem.param
     rec = rec_idx
     start_f, stop_f = start, stop
-    if start_fn:
-        s0 = jax.vmap(lambda v: start_fn(model.parameters({**fixed, **v})))(vals)
-    else:
-        s0 = jnp.broadcast_to(start_f, next(iter(vals.values())).shape)
+    s0 = jax.vmap(lambda v: start_fn(model.parameters({**fixed, **v})))(vals) \
+        if start_fn else start_f
     B = continuation_batch(problem, s0, stop_f, params={**fixed, **vals}, settings=settings)
     ev = B.events
     if kind == "level":
