@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import pathlib
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -67,6 +71,58 @@ def positive(default: float, unit: str, description: str) -> Param:
         a :class:`Param` with the open range ``(0, inf)``.
     """
     return Param(default, unit, description, lower=0.0, lower_open=True)
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def jaxpr_fingerprint(fn: Callable, *args) -> str:
+    """A hash of what ``fn(*args)`` computes: its jaxpr as text (memory addresses removed,
+    so it is the same in every process) and the values of the constants it closes over.
+    ``"untraceable:<error>"`` when ``fn`` cannot be traced.
+
+    Arguments:
+        fn: a JAX function.
+        args: example arguments (only their shapes and dtypes matter).
+
+    Returns:
+        16 hexadecimal digits (or the ``untraceable:`` text).
+    """
+    try:
+        closed = jax.make_jaxpr(fn)(*args)
+    except Exception as e:
+        return f"untraceable:{type(e).__name__}"
+    h = hashlib.sha256(_ADDRESS.sub("", str(closed.jaxpr)).encode())
+    for c in closed.consts:
+        a = np.asarray(c)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+_PACKAGE = pathlib.Path(__file__).resolve().parent.parent
+
+
+def _source_fingerprint(fns) -> str | None:
+    """A hash of the contents of the files (outside this package) that define ``fns``;
+    ``None`` when all of them are the package's own (its version covers them)."""
+    files = set()
+    for fn in fns:
+        try:
+            src = inspect.getsourcefile(inspect.unwrap(fn))
+        except TypeError:
+            src = None
+        if src is None:
+            continue
+        path = pathlib.Path(src).resolve()
+        if path.is_file() and _PACKAGE not in path.parents:
+            files.add(path)
+    if not files:
+        return None
+    blobs = sorted(hashlib.sha256(f.read_bytes()).hexdigest() for f in files)
+    return _sha("".join(blobs))
 
 
 def _is_concrete(value) -> bool:
@@ -163,6 +219,71 @@ class Model:
             if s not in self.states:
                 raise ModelError(f"periodic state {s!r} is not a state of model {name!r}; "
                                  f"its states are: {', '.join(self.states)}")
+        self._check_shapes()
+
+    def _check_shapes(self) -> None:
+        """Trace the model's functions once (shapes only, no computation) at the guess and
+        the default parameters: a field of the wrong shape is a :class:`ModelError` here,
+        naming the returned and the expected shape, not an error deep inside a solver."""
+        n = self.n
+        x = jax.ShapeDtypeStruct((n,), jnp.float64)
+        p = {k: jax.ShapeDtypeStruct((), jnp.float64) for k in self.params}
+        vec = (n,)
+        checks = [("f", self.f, (x, p), vec, f"one derivative per state: {', '.join(self.states)}"),
+                  ("f_regular", self.f_regular, (x, p), vec, "the same shape as f"),
+                  ("equilibrium", self.equilibrium, (p,), vec, "one value per state"),
+                  ("domain", self.domain, (x, p), (), "a scalar, positive where f is defined")]
+        checks += [(f"constraint {c!r}", fn, (x, p), (), "a scalar margin, >= 0 where it holds")
+                   for c, fn in self.constraints.items()]
+        for what, fn, args, want, meaning in checks:
+            if fn is None:
+                continue
+            try:
+                got = jax.eval_shape(lambda *a, fn=fn: jnp.asarray(fn(*a)), *args).shape
+            except ModelError:
+                raise
+            except Exception as e:
+                first = (str(e).strip().splitlines() or [""])[0].rstrip(".")
+                raise ModelError(
+                    f"model {self.name!r}: {what} fails on a state of shape {vec} and the "
+                    f"parameters ({', '.join(self.params) or 'none'}): "
+                    f"{type(e).__name__}: {first}; check that it indexes only x[0] .. "
+                    f"x[{n - 1}] and names only these parameters") from None
+            if tuple(got) != want:
+                raise ModelError(
+                    f"model {self.name!r}: {what} returned shape {tuple(got)}, expected "
+                    f"{want} ({meaning}); make it return "
+                    + ("a scalar" if want == () else f"jnp.stack([...]) of {n} values"))
+
+    def fingerprint(self) -> dict:
+        """What the model computes, as short hashes that are the same in every process:
+        the jaxpr of each of its functions (``f``, ``f_regular``, ``domain``,
+        ``equilibrium``, ``derived``, the constraints; traced once at the guess and the
+        default parameters, constants included), its parameters (defaults and ranges), its
+        states, guess and levels, and the source files those functions are defined in
+        (outside this package). A checkpoint store keeps it, so a resume after the model
+        was edited is refused.
+
+        Returns:
+            a JSON-serializable dict: ``name``, ``defaults`` (name -> value) and hashes.
+        """
+        x = jnp.asarray(self.guess, jnp.float64)
+        p = {k: jnp.asarray(v.default, jnp.float64) for k, v in self.params.items()}
+        fns = {"f": (self.f, (x, p)), "f_regular": (self.f_regular, (x, p)),
+               "domain": (self.domain, (x, p)), "equilibrium": (self.equilibrium, (p,)),
+               "derived": (self.derived, (p,)),
+               **{f"constraint:{c}": (fn, (x, p)) for c, fn in self.constraints.items()}}
+        out = {"name": self.name, "defaults": self.defaults()}
+        for key, (fn, args) in fns.items():
+            out[key] = None if fn is None else jaxpr_fingerprint(fn, *args)
+        out["params"] = _sha(repr([(k, v.unit, v.lower, v.upper, v.lower_open, v.upper_open)
+                                   for k, v in self.params.items()]))
+        out["structure"] = _sha(repr((self.states, self.guess, self.levels, self.time,
+                                      sorted(self.periodic.items()),
+                                      sorted((k, sorted(v.items()))
+                                             for k, v in self.parameter_sets.items()))))
+        out["source"] = _source_fingerprint([fn for fn, _ in fns.values() if fn is not None])
+        return out
 
     # -- parameters ---------------------------------------------------------------------
     @property
@@ -224,6 +345,17 @@ class Model:
             v = given.get(k, spec.default)
             out[k] = jnp.asarray(v, dtype=jnp.float64)
         return out
+
+    def wrap(self, x) -> jnp.ndarray:
+        """States ``x`` (shape ``(..., n)``) with each periodic state brought into
+        ``(-P/2, P/2]`` of its period ``P`` (``phi`` into ``(-pi, pi]``); others unchanged."""
+        x = jnp.asarray(x)
+        if not self.periodic:
+            return x
+        P = jnp.array([self.periodic.get(s, 0.0) for s in self.states], dtype=x.dtype)
+        safe = jnp.where(P > 0, P, 1.0)
+        wrapped = x - safe * jnp.ceil(x / safe - 0.5)
+        return jnp.where(P > 0, wrapped, x)
 
     def state_vector(self, x) -> jnp.ndarray:
         """A state given as a sequence or a name -> value mapping, as a float64 vector
