@@ -30,7 +30,7 @@ def main(argv=None):
                               out=str(out / "capture_map.nc"))
     t = float(ds["capture_time"].sel(eta=0.66, omega=1.0, method="nearest"))
     if args.quick:
-        # ORACLES.md: constant eta = 0.66 from V = 0, R = a: R < 1 m after 148.9627 s
+        # docs/reference-values.md: constant eta = 0.66 from V = 0, R = a: R < 1 m after 148.9627 s
         print(f"capture time at eta = 0.66, omega = 1 rad/s: {t:.4f} s (oracle 148.9627 s)")
         assert abs(t - 148.9627) < 1e-3
     capture_map_plot(ds, x="eta", y="omega", path=str(out / "capture_map.png"))

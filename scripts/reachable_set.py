@@ -13,7 +13,7 @@ point's branch is continued in the throttle and its engagement refined onto r = 
 Every grid point's binding limit (none / thrust / stall / structure) is compared with the
 closed forms; ``--quick`` (CI) sweeps F18-SA on an 8 x 16 grid through (1000 m, 0.1 rad/s)
 (the grid of tests/models, so a test session compiles the kernel once) and checks eta_min
-there against ORACLES.md (0.68683838).
+there against the reference value of docs/reference-values.md (0.68683838).
 
 To study your own aircraft, change the parameter set (``jaxpursuit.models.aero``'s
 PARAMETER_SETS, or ``params=`` of ``reachable_sets``) or the grid below.
@@ -27,7 +27,8 @@ import numpy as np
 from jaxpursuit.models import aero
 from jaxpursuit.plot.aero import reachable_set_figure, reachable_sets
 
-ORACLE_F18_1000 = 0.68683838  # ORACLES.md: eta_min at (1000 m, 0.1 rad/s), F18-SA
+# docs/reference-values.md: eta_min at (1000 m, 0.1 rad/s), F18-SA
+ORACLE_F18_1000 = 0.68683838
 
 
 def closed_form_labels(set_name, a, w, available=1.0):
@@ -72,7 +73,7 @@ def main(argv=None):
     if args.quick:
         got = float(datasets["F18-SA"]["eta_min"].sel(a=1000.0, omega=0.1))
         print(f"F18-SA eta_min at (1000 m, 0.1 rad/s) = {got:.8f} "
-              f"(ORACLES.md {ORACLE_F18_1000:.8f})")
+              f"(reference {ORACLE_F18_1000:.8f})")
         assert abs(got / ORACLE_F18_1000 - 1) < 1e-8
     else:
         p = aero.aircraft_values("textbook")

@@ -12,7 +12,7 @@ import jaxpursuit as jp
 os.environ.setdefault("JAXPURSUIT_CACHE", "off")
 
 SQ5 = math.sqrt(5.0)
-# ORACLES.md, 3-D model with Table 1
+# docs/reference-values.md, 3-D model with Table 1
 C1 = 249088 / 7559175
 C2 = 64776383 / 3023670000
 ETA_E = 9253769 / 14233600

@@ -81,8 +81,8 @@ AIRCRAFT = {
 }
 
 _LIMITS = {"TL1": 0.0, "TL2": 0.0, "odd": 1.0}
-#: The named aircraft (ORACLES.md, "Beyond the paper"); "paper" has no induced drag, no
-#: limits and the paper's even drag law, so it is the paper's Eq. 13 exactly.
+#: The named aircraft (docs/reference-values.md, "Real aerodynamics"); "paper" has no induced
+#: drag, no limits and the paper's even drag law, so it is the paper's Eq. 13 exactly.
 PARAMETER_SETS = {
     "F18-SA": {"CD0": 0.138611, "K": 0.251544, "CL0": 0.714616, "CLmax": 2.21525,
                "n_max": 7.5, **_LIMITS},
@@ -329,7 +329,7 @@ def _np_p(p):
 
 
 def steady_engagement(a, omega, p: dict | None = None, set_name: str = "F18-SA") -> dict:
-    """The steady engagement on the target's circle (ORACLES.md): ``V = a w``,
+    """The steady engagement on the target's circle (docs/reference-values.md): ``V = a w``,
     ``n_req = sqrt(1 + (a w^2/g)^2)``, ``CL_req = n_req W / (q S)``,
     ``T_req = q S C_D0 + K (n_req W - q S C_L0)^2 / (q S)``, ``eta_min = T_req / (tau Tm)``.
 

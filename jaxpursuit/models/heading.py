@@ -3,7 +3,7 @@
 The pursuer's heading ``chi`` no longer equals the line-of-sight angle ``gamma``: the look
 angle ``eps = chi - gamma`` is a state, and the pursuer turns at a rate it can fly,
 ``u_hat = chi_dot / omega``, saturated smoothly at the turn rate its wing and structure
-allow at the current speed. In the paper's rotating frame (ORACLES.md):
+allow at the current speed. In the paper's rotating frame (docs/reference-values.md):
 
 - ``r' = sin(phi) - k cos(eps)``, ``phi' = lam - 1``, ``eps' = u_hat - lam``, with the
   line-of-sight rate ``lam = gamma_dot / omega = (cos(phi) - k sin(eps)) / r``;

@@ -13,7 +13,7 @@ from jaxpursuit.models import ModelError
 
 from ..conftest import valid
 
-DELTA = -0.3  # deviated pursuit lead angle (ORACLES.md)
+DELTA = -0.3  # deviated pursuit lead angle (docs/reference-values.md)
 
 
 def _deviated(x, p):
@@ -31,7 +31,7 @@ DEVIATED = jp.Model(
 
 def test_deviated_pursuit_saddle_node():
     """Equilibria r = -k sin d +- sqrt(1 - k^2 cos^2 d); saddle-node at k cos d = 1;
-    det J = (r + k sin d)/r, tr J = -k cos d / r (ORACLES.md)."""
+    det J = (r + k sin d)/r, tr J = -k cos d / r (docs/reference-values.md)."""
     b = jp.continuation(DEVIATED, 0.3, 2.0, param="k", params={"delta": DELTA})
     P, X, L, NU, TY = valid(b)
     sd, cd = math.sin(DELTA), math.cos(DELTA)

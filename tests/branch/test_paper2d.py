@@ -1,4 +1,4 @@
-"""2-D kinematic model against the closed forms of ORACLES.md."""
+"""2-D kinematic model against the closed forms of docs/reference-values.md."""
 
 import math
 
@@ -75,7 +75,7 @@ def test_circle_through_singular(circle2d):
     for sr in (1, -1):
         for sk in (1, -1):
             assert np.sum((np.sign(r) == sr) & (np.sign(P) == sk) & (np.abs(P) > 0.1)) > 5
-    # stability pattern of ORACLES.md (original field's Jacobian)
+    # stability pattern of docs/reference-values.md (original field's Jacobian)
     defined = (NU >= 0) & (np.abs(r) > 1e-3) & (np.abs(P) > 1e-6)
     for i in np.nonzero(defined)[0]:
         k, rr = P[i], r[i]

@@ -9,7 +9,7 @@ import pytest
 
 from ..conftest import C1, C2, ETA_E, TABLE2_ETA, valid
 
-# ORACLES.md, Table 2 exact: eta -> (k, lambda_speed, (r, phi) block eigenvalues)
+# docs/reference-values.md, Table 2 exact: eta -> (k, lambda_speed, (r, phi) block eigenvalues)
 TABLE2 = {
     0.487: (0.865490951933, -0.0370829974, (-0.8638935138 + 0.5036744949j,
                                            -0.8638935138 - 0.5036744949j)),
@@ -72,7 +72,8 @@ def test_refined_events(branch3d):
 
 def test_table2_exact(branch3d):
     """The paper's Table 2 throttles as level events: our eigenvalues match the exact
-    values of ORACLES.md (the paper's own rows are rounded; its eta = 0.649 row is off)."""
+    values of docs/reference-values.md (the paper's own rows are rounded; its eta = 0.649 row is
+    off)."""
     ev = {round(e["param"], 6): e for e in branch3d.events_of("level")
           if e["expr"].startswith("eta=")}
     assert sorted(ev) == sorted(TABLE2_ETA)
@@ -92,7 +93,7 @@ def test_table2_exact(branch3d):
 
 def test_against_auto07p(branch3d):
     """AUTO-07p's branch (second method): states at AUTO's throttles, and its LP."""
-    # a copy of shared/reference/auto07p_paper3d_eta.csv (AUTO-07p, EPSL = EPSU = 1e-10)
+    # AUTO-07p's output, described in tests/data/auto07p_README.md (EPSL = EPSU = 1e-10)
     path = pathlib.Path(__file__).resolve().parents[1] / "data/auto07p_paper3d_eta.csv"
     rows = list(csv.DictReader(open(path)))
     P, X, *_ = valid(branch3d)

@@ -1,6 +1,7 @@
 """The engagement boundary of the paper's 3-D model as a curve, and event gradients.
 
-Closed forms (ORACLES.md): eta_min = rho S CD (a w)^2 / (2 Tm); the boundary eta_min = 1 is
+Closed forms (docs/reference-values.md): eta_min = rho S CD (a w)^2 / (2 Tm); the boundary
+eta_min = 1 is
 a w = V_max = sqrt(2 Tm / (rho S CD)); d eta_min / d a = 2 eta_min / a, elasticities +1 for
 S, CD, rho, -1 for Tm, 0 for m, +2 for a and omega.
 """

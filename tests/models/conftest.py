@@ -16,7 +16,8 @@ import jaxpursuit.models.guidance  # noqa: F401  (registers deviated, pronav)
 import jaxpursuit.models.heading  # noqa: F401  (registers turnlimited)
 from jaxpursuit.plot import aero as plot_aero
 
-# ORACLES.md, "Beyond the paper": eta_min of the steady engagement at (1000 m, 0.1 rad/s)
+# docs/reference-values.md, "Steady engagement on the target's circle": eta_min of the steady
+# engagement at (1000 m, 0.1 rad/s)
 ETA_1000 = {"paper": 0.65013552, "textbook": 0.91684169, "F18-SA": 0.68683838}
 # a grid through (1000 m, 0.1 rad/s) that crosses the thrust, stall and a_min / omega_max
 # limits of the textbook and F18-SA polars

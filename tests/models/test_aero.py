@@ -1,4 +1,5 @@
-"""aero3d (pure pursuit with the drag polar) against the closed forms of ORACLES.md."""
+"""aero3d (pure pursuit with the drag polar) against the closed forms of
+docs/reference-values.md."""
 
 from __future__ import annotations
 
@@ -201,7 +202,7 @@ def test_drag_opposes_motion_and_fig7_stability():
     """k|k| drag (odd = 1) against the paper's k^2 (odd = 0) on the k < 0 equilibria of the
     paper's aircraft: the speed eigenvalue is -2 C2 |k| (never unstable) and the k < 0
     branches keep the stability of the 2-D model; with k^2 they are the time reversal of
-    the k > 0 ones (ORACLES: A three unstable directions, B one)."""
+    the k > 0 ones (docs/reference-values.md: A three unstable directions, B one)."""
     from jaxpursuit.stability import classify
 
     c = M.derived_values(M.parameters({"a": 100.0, "omega": 1.0}, set_name="paper"))

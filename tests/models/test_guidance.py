@@ -1,4 +1,4 @@
-"""Deviated pursuit and proportional navigation against ORACLES.md."""
+"""Deviated pursuit and proportional navigation against docs/reference-values.md."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""turnlimited (turn-rate-limited heading) against ORACLES.md: deviated-pursuit steady
+"""turnlimited (turn-rate-limited heading) against docs/reference-values.md: deviated-pursuit steady
 states, the reduction to pure pursuit, and engagement as capture within a radius."""
 
 from __future__ import annotations

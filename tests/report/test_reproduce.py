@@ -1,5 +1,5 @@
 """``jaxpursuit reproduce --quick`` end to end, its summary against the closed forms of
-ORACLES.md (1e-8) and the simulation-derived numbers against scipy's solve_ivp (1e-6).
+docs/reference-values.md (1e-8) and the simulation-derived numbers against scipy's solve_ivp (1e-6).
 
 One run serves the whole module (compilation dominates its cost)."""
 
@@ -131,7 +131,7 @@ def test_table2_closed_form(run):
         pair = sorted(ref[1:], key=lambda z: (-z.imag, -z.real))
         assert max(abs(g - p) for g, p in zip(got[1:], pair)) < 1e-8
         assert row["det_rphi_block"] == pytest.approx(1.0, abs=1e-8)
-    # ORACLES.md's printed exact row for 0.649 and the paper's inconsistency there
+    # the exact row for 0.649 (docs/reference-values.md) and the paper's inconsistency there
     last = rows[-1]
     assert last["k"] == pytest.approx(0.999126320121, abs=1e-11)
     assert sorted(z[0] for z in last["eigenvalues"]) == pytest.approx(
@@ -160,7 +160,8 @@ def test_capture_time_fig9_against_solve_ivp(run):
     sol = dop853(10.0, 400.0, 0.66, events=hit)
     t_ref = sol.t_events[0][0] - 10.0
     assert run.S["capture_time_fig9"] == pytest.approx(t_ref, abs=1e-6)
-    assert run.S["capture_time_fig9"] == pytest.approx(148.9627, abs=1e-4)  # ORACLES.md
+    # docs/reference-values.md
+    assert run.S["capture_time_fig9"] == pytest.approx(148.9627, abs=1e-4)
     assert f9["at_capture"]["R"] == pytest.approx(1.0, abs=1e-9)
     assert f9["at_capture"]["k"] > 1.0
     assert f9["max_acceleration"] == pytest.approx(0.66 * TABLE1["Tm"] / TABLE1["m"], rel=1e-9)
@@ -174,7 +175,8 @@ def test_fig10_against_solve_ivp(run):
         sol = dop853(0.0, 600.0, eta, t_eval=times)
         for t, R in zip(times, sol.y[0]):
             assert res[f"R_{t:g}s"] == pytest.approx(R, abs=1e-6, rel=1e-6)
-    # ORACLES.md: eta = 0.65 < eta_e: R(100 s), R(200 s), and R -> R* = a sqrt(1 - eta/eta_e)
+    # docs/reference-values.md: eta = 0.65 < eta_e: R(100 s), R(200 s), and
+    # R -> R* = a sqrt(1 - eta/eta_e)
     assert f10p["R_100s"] == pytest.approx(24.98256605, abs=2e-8)
     assert f10p["R_200s"] == pytest.approx(4.67755923, abs=2e-8)
     assert f10p["R_star"] == pytest.approx(100 * math.sqrt(1 - 0.65 / ETA_E), abs=1e-8)

@@ -19,7 +19,7 @@ from jaxpursuit.models import constants, paper3d_rt
 
 TABLE1 = {k: v.default for k, v in paper3d_rt.params.items()}
 CONST = {k: float(v) for k, v in constants(paper3d_rt.parameters()).items()}
-ETA_E = 9253769 / 14233600  # C2/C1 exactly (ORACLES.md)
+ETA_E = 9253769 / 14233600  # C2/C1 exactly (docs/reference-values.md)
 
 
 def f2d(t, x, k):

@@ -1,4 +1,4 @@
-"""Ensembles of the 2-D model against ORACLES.md closed forms and scipy's DOP853."""
+"""Ensembles of the 2-D model against docs/reference-values.md closed forms and scipy's DOP853."""
 
 from __future__ import annotations
 
@@ -45,7 +45,8 @@ def test_sample_agrees_with_solve_ivp(conv_2d, starts_2d, ref):
 
 
 def test_k_above_one_captures_in_finite_psi(capture_2d):
-    # ORACLES.md: psi_c(1.5) = 0.917491204, psi_c(2) = 0.580795421, psi_c(10) = 0.100504487,
+    # docs/reference-values.md: psi_c(1.5) = 0.917491204, psi_c(2) = 0.580795421,
+    # psi_c(10) = 0.100504487,
     # psi_c(1.01) = 14.828414537; capture at r = 1e-10 is earlier by about 1e-10/(k-1)
     names = capture_2d.status_names
     assert names[:4] == ["captured"] * 4
@@ -60,7 +61,7 @@ def test_k_above_one_captures_in_finite_psi(capture_2d):
 
 
 def test_k_equal_one_no_capture(capture_2d, ref):
-    # ORACLES.md: k = 1 from the centre, no capture; r(psi) ~ 2/(psi + 8.71655)
+    # docs/reference-values.md: k = 1 from the centre, no capture; r(psi) ~ 2/(psi + 8.71655)
     assert capture_2d.status_names[4] == "finished"
     r200 = float(capture_2d.ys[4, 2, 0])
     assert r200 == pytest.approx(2 / (200 + 8.71655), rel=3e-4)
@@ -69,7 +70,8 @@ def test_k_equal_one_no_capture(capture_2d, ref):
 
 
 def test_limiting_circle_radius_k_a_in_inertial_frame(ref):
-    # ORACLES.md: for k < 1 the pursuer tends to the circle of radius k a about the centre
+    # docs/reference-values.md: for k < 1 the pursuer tends to the circle of radius k a about
+    # the centre
     a, k = 100.0, 0.5
     ts = np.linspace(0.0, 60.0, 61)
     e = sim.ensemble("paper2d_rt", {"R": a, "phi": 0.0}, params={"k": k, "a": a, "omega": 1.0},

@@ -77,7 +77,8 @@ def test_backward_in_time_returns_to_the_start():
 
 
 def test_event_time_is_the_crossing_of_the_interpolant():
-    # 2-D at k > 1 from the pond centre: capture time psi_c(2) = 0.580795421 (ORACLES.md);
+    # 2-D at k > 1 from the pond centre: capture time psi_c(2) = 0.580795421
+    # (docs/reference-values.md);
     # a level crossing r = 0.5 downwards on the way, located to root_tol
     e = sim.ensemble("paper2d", [[1.0, 0.0]], params={"k": 2.0}, t1=5.0, r_capture=1e-12,
                      rtol=1e-12, atol=1e-14, solver="dopri8", workers=1)

@@ -31,7 +31,7 @@ def test_fig5_equilibrium_and_type(portraits, k, kind, point):
     e = d.equilibria[0]
     np.testing.assert_allclose(e["x"], point, atol=1e-9)
     assert e["n_unstable"] == 0
-    # ORACLES.md: det J = 1, tr J = -k/r*
+    # docs/reference-values.md: det J = 1, tr J = -k/r*
     lam = np.array(e["eigvals"])
     assert np.prod(lam).real == pytest.approx(1.0, abs=1e-12)
     assert np.sum(lam).real == pytest.approx(-k / math.sqrt(1 - k * k), abs=1e-12)

@@ -1,5 +1,5 @@
 """The real-time 3-D model with throttle schedules (the paper's Figs. 9-10) against
-ORACLES.md and scipy's DOP853."""
+docs/reference-values.md and scipy's DOP853."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ START = {"R": 100.0, "phi": 0.0, "V": 0.0}  # (a, 0, 0): an equilibrium while et
 
 
 def test_step_to_066_captures_after_1489627_s(fig9_capture):
-    # ORACLES.md: step to eta = 0.66: R < 1 m after 148.9627 s (from the step)
+    # docs/reference-values.md: step to eta = 0.66: R < 1 m after 148.9627 s (from the step)
     h = fig9_capture
     assert h.status_name == "captured"
     assert h.event_t - 10.0 == pytest.approx(148.9627, abs=1e-4)
@@ -48,7 +48,8 @@ def test_step_history_agrees_with_solve_ivp_and_closed_form_speed(fig9_capture, 
 
 
 def test_speed_reaches_a_omega_after_1293045_s():
-    # ORACLES.md: V = a omega after 129.3045 s from the step (a user condition, upwards)
+    # docs/reference-values.md: V = a omega after 129.3045 s from the step (a user condition,
+    # upwards)
     e = sim.ensemble("paper3d_rt", START, t1=400.0, schedules={"eta": sim.step(10.0, 0.66)},
                      conditions=[sim.condition("paper3d_rt", "V=a*omega", direction=True)],
                      r_capture=1.0, rtol=1e-10, atol=1e-10)
@@ -58,7 +59,7 @@ def test_speed_reaches_a_omega_after_1293045_s():
 
 
 def test_fig10_eta_065_tends_to_a_constant_distance(ref):
-    # ORACLES.md: eta = 0.65 < eta_e from t = 0: R(100 s) = 24.98256605 m,
+    # docs/reference-values.md: eta = 0.65 < eta_e from t = 0: R(100 s) = 24.98256605 m,
     # R(200 s) = 4.67755923 m, R -> R* = a sqrt(1 - eta/eta_e) = 1.4437991666 m, no capture
     e = sim.ensemble("paper3d_rt", START, t1=200.0, schedules={"eta": sim.step(0.0, 0.65)},
                      save_ts=[100.0, 200.0], r_capture=1.0, rtol=1e-11, atol=1e-11,
