@@ -9,14 +9,20 @@ Public API:
   :class:`Branch`, :func:`find_equilibrium`;
 - sweeps: :func:`sweep` (grids over parameters, the reachable engagement set);
 - ensembles and time simulation: the :mod:`jaxpursuit.simulate` module;
-- stability: :func:`classify`, :data:`TYPES`; small linear algebra in :mod:`jaxpursuit.linalg`.
+- stability: :func:`classify`, :data:`TYPES`; small linear algebra in :mod:`jaxpursuit.linalg`;
+- :func:`compilation_cache`: where compiled programs are kept on disk (on by default).
 """
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from ._cache import _enable_default, compilation_cache  # noqa: E402
+
+_enable_default()  # compiled programs persist on disk (JAXPURSUIT_CACHE=off to opt out)
+
 from . import simulate  # noqa: E402  (ensembles and time simulation)
+from ._version import __version__  # noqa: E402
 from .branch import (  # noqa: E402
     EVENT_KINDS,
     STATUS,
@@ -47,8 +53,6 @@ from .models import (  # noqa: E402
 from .stability import TYPES, classify  # noqa: E402
 from .sweeps import sweep  # noqa: E402
 
-__version__ = "0.1.0"
-
 __all__ = [
     "continuation",
     "continuation_batch",
@@ -77,5 +81,6 @@ __all__ = [
     "classify",
     "sweep",
     "simulate",
+    "compilation_cache",
     "__version__",
 ]

@@ -2,14 +2,18 @@
 
 import math
 import os
+import tempfile
 
-import numpy as np
-import pytest
+# Hermetic tests: a compilation cache of this test session only (never the user's
+# ~/.cache), shared with the subprocesses the tests start, so a program they compile again
+# (a sweep worker, a script) is loaded rather than recompiled. Set before jaxpursuit is
+# imported, which reads it.
+os.environ.setdefault("JAXPURSUIT_CACHE", tempfile.mkdtemp(prefix="jaxpursuit-test-xla-"))
 
-import jaxpursuit as jp
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
-# tests are hermetic: no persistent compilation cache from the command line's main()
-os.environ.setdefault("JAXPURSUIT_CACHE", "off")
+import jaxpursuit as jp  # noqa: E402
 
 SQ5 = math.sqrt(5.0)
 # docs/reference-values.md, 3-D model with Table 1

@@ -22,7 +22,9 @@ from ._levels import Level, parse_level
 from ._newton import newton
 from ._result import (
     EVENT_KINDS,
+    MAX_STEPS,
     NOT_RUN,
+    START_FAILED,
     STATUS,
     Branch,
     Events,

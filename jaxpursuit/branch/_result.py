@@ -111,7 +111,8 @@ _MESSAGES = (
     "used all max_steps points (raise max_steps)",
     "the step size fell below ds_min: Newton did not converge (a sharp turn, or the "
     "branch ends)",
-    "reached the singular boundary of the model's domain (r -> 0): engagement",
+    "reached the singular boundary of the model's domain (its domain function, e.g. r, "
+    "went to 0; for pure pursuit that is engagement)",
     "the vector field or its Jacobian became non-finite",
     "the branch returned to its start point (a closed curve)",
     "the start point is not an equilibrium: Newton did not converge from the guess "
@@ -150,7 +151,7 @@ class Events(eqx.Module):
     """Refined special points of a branch, in fixed-size buffers (``count`` valid).
 
     ``kind`` indexes :data:`EVENT_KINDS`; ``bracket`` holds the parameter values of the two
-    branch points that bracketed the event; ``level`` is the index of the level expression
+    branch points that bracketed the event (``event_list`` gives them in increasing order); ``level`` is the index of the level expression
     for ``level`` events (else -1); ``converged`` says whether the refinement converged.
     """
 
@@ -235,7 +236,7 @@ class Branch(eqx.Module):
                 "param_name": self.param_name,
                 "state": {s: float(e.x[i, j]) for j, s in enumerate(self.states)},
                 "eigenvalues": [[float(z.real), float(z.imag)] for z in lam],
-                "bracket": [float(e.bracket[i, 0]), float(e.bracket[i, 1])],
+                "bracket": sorted([float(e.bracket[i, 0]), float(e.bracket[i, 1])]),
                 "converged": bool(e.converged[i]),
                 "step": int(e.step[i]),
             }

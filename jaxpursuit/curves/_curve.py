@@ -141,6 +141,11 @@ class Curve:
         return len(next(iter(self.values.values())))
 
     @property
+    def status_names(self) -> tuple[str, str]:
+        """The two halves' statuses by name (``STATUS[code]``), lower then upper."""
+        return tuple(STATUS[int(s)] for s in self.status)
+
+    @property
     def message(self) -> str:
         return "; ".join(f"{side}: {status_message(s)}" for side, s in zip(("lower", "upper"),
                                                                            self.status))

@@ -129,6 +129,22 @@ def _value_and_grad(model, spec, param):
     return jax.jit(jax.value_and_grad(value_of))
 
 
+def _default_range(model, engage, param, fixed, available, ps):
+    """``(start, stop, spec)`` of the first default branch range on which the event is
+    found: up from a small throttle, else down from twice the available one."""
+    from ._curve import CurveError, locate_event
+
+    up = (1e-3 * available, min(10.0 * available, ps.upper))
+    down = (min(2.0 * available, ps.upper), 1e-3 * available)
+    try:
+        return (*up, locate_event(model, engage, param, *up, fixed)[0])
+    except CurveError as first:
+        try:
+            return (*down, locate_event(model, engage, param, *down, fixed)[0])
+        except CurveError:
+            raise first from None
+
+
 def sensitivity(model, at=None, wrt=None, *, param="eta", engage=None, start=None, stop=None,
                 available=1.0, fd_step=1e-5):
     """Derivatives of the minimal engaging ``param`` (or another event) with respect to
@@ -140,8 +156,10 @@ def sensitivity(model, at=None, wrt=None, *, param="eta", engage=None, start=Non
         wrt: the parameters to differentiate by (default: all but ``param``).
         param: the branch parameter (``eta``).
         engage: the event (default: the model's engagement condition).
-        start, stop: the branch range (default ``1e-3 * available`` to ``10 * available``,
-            within the parameter's range).
+        start, stop: the branch range. Default: up from ``1e-3 * available`` to ``10 *
+            available`` (within the parameter's range); where that branch has no such
+            event, down from ``2 * available`` to ``1e-3 * available`` (the back-side start
+            of a pursuer with induced drag, whose branch exists at high throttle only).
         fd_step: relative step of the finite-difference check.
 
     Returns:
@@ -154,11 +172,14 @@ def sensitivity(model, at=None, wrt=None, *, param="eta", engage=None, start=Non
     model = get_model(model)
     at = dict(at or {})
     ps = model.params[param]
-    start = 1e-3 * available if start is None else start
-    stop = min(10.0 * available, ps.upper) if stop is None else stop
     p = model.parameters(at)
     fixed = {k: float(v) for k, v in p.items() if k != param}
-    spec, _, _ = locate_event(model, engage, param, start, stop, fixed)
+    if start is None and stop is None:
+        start, stop, spec = _default_range(model, engage, param, fixed, available, ps)
+    else:
+        start = 1e-3 * available if start is None else start
+        stop = min(10.0 * available, ps.upper) if stop is None else stop
+        spec, _, _ = locate_event(model, engage, param, start, stop, fixed)
     wrt = [k for k in model.params if k != param] if wrt is None else list(wrt)
     for k in wrt:
         model.check_name(k)

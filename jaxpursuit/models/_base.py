@@ -321,6 +321,14 @@ class Model:
                 f"allowed range {spec.range_text()} ({spec.unit}: {spec.description})"
             )
 
+    def parameter_set(self, set_name: str) -> dict:
+        """The values of the named parameter set ``set_name`` (a copy), or a
+        :class:`ModelError` listing the model's sets."""
+        if set_name not in self.parameter_sets:
+            raise ModelError(f"unknown parameter set {set_name!r} for model {self.name!r}; "
+                             f"its sets are: {', '.join(self.parameter_sets) or 'none'}")
+        return dict(self.parameter_sets[set_name])
+
     def parameters(self, overrides: Mapping | None = None, set_name: str | None = None,
                    **kw) -> dict:
         """The full parameter dictionary: defaults, then the named parameter set
@@ -330,12 +338,7 @@ class Model:
         the parameter and its allowed range. Arrays are allowed (for batches); they are
         checked element by element where they are concrete.
         """
-        given = {}
-        if set_name is not None:
-            if set_name not in self.parameter_sets:
-                raise ModelError(f"unknown parameter set {set_name!r} for model {self.name!r}; "
-                                 f"its sets are: {', '.join(self.parameter_sets) or 'none'}")
-            given.update(self.parameter_sets[set_name])
+        given = self.parameter_set(set_name) if set_name is not None else {}
         given.update(overrides or {})
         given.update(kw)
         for k, v in given.items():
@@ -345,6 +348,17 @@ class Model:
             v = given.get(k, spec.default)
             out[k] = jnp.asarray(v, dtype=jnp.float64)
         return out
+
+    def wrap(self, x) -> jnp.ndarray:
+        """States ``x`` (shape ``(..., n)``) with each periodic state brought into
+        ``(-P/2, P/2]`` of its period ``P`` (``phi`` into ``(-pi, pi]``); others unchanged."""
+        x = jnp.asarray(x)
+        if not self.periodic:
+            return x
+        P = jnp.array([self.periodic.get(s, 0.0) for s in self.states], dtype=x.dtype)
+        safe = jnp.where(P > 0, P, 1.0)
+        wrapped = x - safe * jnp.ceil(x / safe - 0.5)
+        return jnp.where(P > 0, wrapped, x)
 
     def wrap(self, x) -> jnp.ndarray:
         """States ``x`` (shape ``(..., n)``) with each periodic state brought into

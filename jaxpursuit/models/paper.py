@@ -29,29 +29,30 @@ TABLE1 = {
 _ETA = Param(0.5, "-", "throttle T/Tm", lower=0.0)
 
 
-def constants(p) -> dict:
+def constants(p=None) -> dict:
     """The paper's ``C1 = Tm/(m a w^2)``, ``C2 = rho a S CD/(2m)`` and derived values.
 
     Arguments:
-        p: parameter values (name -> float or array) with ``Tm`` (N), ``m`` (kg), ``a``
-            (m), ``omega`` (rad/s), ``rho`` (kg/m^3), ``S`` (m^2) and ``CD`` (e.g.
-            :data:`TABLE1` defaults, or ``model.parameters(...)`` of ``paper3d``).
+        p: parameter values (name -> float or array) among ``Tm`` (N), ``m`` (kg), ``a``
+            (m), ``omega`` (rad/s), ``rho`` (kg/m^3), ``S`` (m^2) and ``CD``; a name not
+            given takes its :data:`TABLE1` default (``constants()`` is Table 1's). A
+            ``model.parameters(...)`` of ``paper3d`` works too.
 
     Returns:
         dict with ``C1``, ``C2``, ``eta_engage = C2/C1`` (the throttle of the steady
         engagement), ``eta_focus_node = 0.8 C2/C1`` (the focus-node transition) and
-        ``V_max = sqrt(2 Tm / (rho S CD))`` (m/s), broadcast like ``p``.
+        ``V_max = sqrt(2 Tm / (rho S CD))`` (m/s): Python floats when every input is a
+        scalar, else arrays broadcast like ``p``.
     """
+    p = {**{k: spec.default for k, spec in TABLE1.items()}, **(p or {})}
     C1 = p["Tm"] / (p["m"] * p["a"] * p["omega"] ** 2)
     C2 = p["rho"] * p["a"] * p["S"] * p["CD"] / (2.0 * p["m"])
-    V_max = jnp.sqrt(2.0 * p["Tm"] / (p["rho"] * p["S"] * p["CD"]))
-    return {
-        "C1": C1,
-        "C2": C2,
-        "eta_engage": C2 / C1,
-        "eta_focus_node": 0.8 * C2 / C1,
-        "V_max": V_max,
-    }
+    V_max = (2.0 * p["Tm"] / (p["rho"] * p["S"] * p["CD"])) ** 0.5
+    out = {"C1": C1, "C2": C2, "eta_engage": C2 / C1, "eta_focus_node": 0.8 * C2 / C1,
+           "V_max": V_max}
+    if all(isinstance(v, (int, float)) for v in p.values()):
+        return {k: float(v) for k, v in out.items()}
+    return out
 
 
 # --- 2-D kinematic model (Eq. 3 & 5) -------------------------------------------------------

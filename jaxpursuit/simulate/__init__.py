@@ -17,7 +17,7 @@
 - :func:`capture_time_map`: capture time over a parameter / initial-state grid -> xarray.
 
 Figures: :mod:`jaxpursuit.plot.portrait` and :mod:`jaxpursuit.plot.history`. Commands:
-``jaxpursuit portrait`` and ``jaxpursuit simulate`` (:mod:`jaxpursuit.simulate._cli`).
+``jaxpursuit portrait`` and ``jaxpursuit simulate`` (:mod:`jaxpursuit.cli.simulate`).
 """
 
 from ._capture_map import capture_time_map

@@ -94,10 +94,12 @@ class Ensemble(eqx.Module):
         ts: the save times, shape ``(S,)`` (``S = 0`` when only final states were asked).
         ys: the states at ``ts``, shape ``(N, S, n)``; NaN after the lane stopped.
         t_final: the time at which each lane stopped (``t1``, or its event time), ``(N,)``.
-        x_final: the state there, ``(N, n)``.
+        x_final: the state there, ``(N, n)``; periodic states (``phi``) wrapped into
+            ``(-P/2, P/2]`` of their period (``ys`` stays continuous in time).
         status: per-lane status code, ``(N,)``; names in :data:`STATUS`
             (``finished, captured, left domain, event, max steps, failed``).
-        event_t, event_x: time and state of the terminating event; NaN where none.
+        event_t, event_x: time and state of the terminating event (periodic states
+            wrapped as in ``x_final``); NaN where none.
         event_index: which user :class:`Condition` stopped the lane (``-1``: none).
         num_steps, num_accepted, num_rejected: per-lane solver step counts.
         x0: the initial states, ``(N, n)``.
@@ -443,10 +445,10 @@ def ensemble(
         ts=ts if save else jnp.zeros((0,)),
         ys=out["ys"] if save else jnp.zeros((N, 0, model.n)),
         t_final=out["t_final"],
-        x_final=out["x_final"],
+        x_final=model.wrap(out["x_final"]),
         status=out["status"],
         event_t=out["event_t"],
-        event_x=out["event_x"],
+        event_x=model.wrap(out["event_x"]),
         event_index=out["event_index"],
         num_steps=out["num_steps"],
         num_accepted=out["num_accepted"],

@@ -86,7 +86,7 @@ def test_stuck_process_barrier_timeout(tmp_path):
 
 def test_worker_command_line_round_trip():
     from jaxpursuit.cli import build_parser
-    from jaxpursuit.sweeps._cli import _argv
+    from jaxpursuit.cli.sweep import _argv
 
     argv = CLI + ["--log", "delta", "--set", "delta=0.1", "--record", "k=0.2:0.5:2",
                   "--out", "x.nc", "--resume", "--processes", "3", "--available", "0.7"]

@@ -3,9 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import time
 
 import numpy as np
+
+from ._common import (
+    FIGURE_EXTS,
+    ParseError,
+    add_parameter_options,
+    check_output,
+    parse_sets,
+    say,
+)
 
 __all__ = ["register"]
 
@@ -42,12 +53,26 @@ def _launch(args) -> int:
 
 def cmd_sweep(args) -> int:
     from ..batch import GridError, IncompleteRun, parse_axis
-    from ..cli import ParseError, parse_sets
     from ..models import get_model
-    from . import sweep
+    from ..sweeps import sweep
 
+    check_output(args.out, "--out", (".nc",))
+    check_output(args.plot, "--plot", FIGURE_EXTS)
+    if args.boundary and not args.plot:
+        raise ParseError("--boundary draws the traced boundary on the --plot figure: give "
+                         "--plot FILE.png too")
+    for name, v in (("--from", args.start), ("--to", args.stop), ("--available", args.available)):
+        if not math.isfinite(v):
+            raise ParseError(f"{name} must be a finite number, got {v}")
+    if args.start == args.stop:
+        raise ParseError(f"--from and --to are both {args.start:g}: give a range to sweep over")
+    if args.available <= 0:
+        raise ParseError(f"--available must be positive (the largest available {args.param}),"
+                         f" got {args.available:g}")
+    if args.chunk < 1:
+        raise ParseError(f"--chunk must be at least 1, got {args.chunk}")
     model = get_model(args.model)
-    sets = parse_sets(args.set, model)
+    sets = parse_sets(args.set, model, args.param_set)
     logs = [s.strip() for s in (args.log or "").split(",") if s.strip()]
     axes = {}
     for g in args.grid or []:
@@ -61,8 +86,6 @@ def cmd_sweep(args) -> int:
         if name != args.param:
             raise ParseError(f"--record samples the continuation parameter {args.param!r}, "
                              f"not {name!r}")
-    if not args.out.endswith(".nc"):
-        raise ParseError("--out must be a netCDF file ending in .nc")
     if args.processes < 1:
         raise ParseError(f"--processes must be at least 1, got {args.processes}")
     if args.processes > 1:
@@ -92,7 +115,11 @@ def cmd_sweep(args) -> int:
         if args.boundary:
             from ..curves import boundary_agreement, boundary_for_sweep
 
+            say(f"tracing the engagement boundary over ({names[0]}, {names[1]}) as a curve "
+                "(compiling: cached on disk for the next run)")
+            t0 = time.perf_counter()
             segs = boundary_for_sweep(sub, model, x=names[0], y=names[1])
+            say(f"traced {len(segs)} segment(s) in {time.perf_counter() - t0:.1f} s")
             for c in segs:
                 on = c.extra_columns.get("on_boundary")
                 yv = c.values[names[1]] if on is None else np.where(on == 1, c.values[names[1]],
@@ -134,7 +161,7 @@ def register(sub) -> None:
     s.add_argument("--log", metavar="A,B", help="logarithmic grid axes")
     s.add_argument("--record", metavar="PARAM=LO:HI:K",
                    help="record equilibria, eigenvalues and type at K values of the parameter")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="fix a parameter")
+    add_parameter_options(s)
     s.add_argument("--available", type=float, default=1.0,
                    help="largest available value of the parameter (default 1: full thrust)")
     s.add_argument("--engage", default=None,

@@ -5,11 +5,20 @@ from __future__ import annotations
 import argparse
 import json
 
+from ._common import (
+    FIGURE_EXTS,
+    ParseError,
+    add_parameter_options,
+    check_output,
+    parse_range,
+    parse_sets,
+    write_json,
+)
+
 __all__ = ["register"]
 
 
 def _names(text, what):
-    from ..cli import ParseError
 
     out = [s.strip() for s in (text or "").split(",") if s.strip()]
     if not out:
@@ -18,7 +27,6 @@ def _names(text, what):
 
 
 def _pairs(text, model):
-    from ..cli import ParseError, parse_sets
 
     items = [s for s in (text or "").split(",") if s.strip()]
     if any("=" not in s for s in items):
@@ -37,10 +45,12 @@ def _branch_param(model, params, given):
 
 
 def cmd_boundary(args) -> int:
-    from ..cli import ParseError, parse_sets
+    from ..curves import boundary, event_curve, reachable_boundary
     from ..models import get_model
-    from . import boundary, event_curve, reachable_boundary
 
+    check_output(args.out, "--out", (".csv",))
+    check_output(args.json, "--json", (".json",))
+    check_output(args.plot, "--plot", FIGURE_EXTS)
     model = get_model(args.model)
     params = _names(args.params, "--params")
     if len(params) != 2:
@@ -48,18 +58,9 @@ def cmd_boundary(args) -> int:
                          f"--params a,omega), got {params}")
     for k in params:
         model.check_name(k)
-    sets = parse_sets(args.set, model)
+    sets = parse_sets(args.set, model, args.param_set)
     branch = _branch_param(model, params, args.param)
-    rng = None
-    if args.range:
-        from ..batch import parse_axis
-
-        name, vals = parse_axis(args.range + ":2" if args.range.count(":") == 1
-                                else args.range)
-        if name != params[1]:
-            raise ParseError(f"--range is for the curve's second parameter {params[1]!r}, "
-                             f"not {name!r}")
-        rng = (float(vals.min()), float(vals.max()))
+    rng = parse_range(args.range, model, params[1]) if args.range else None
     if branch == params[1]:
         raise ParseError(f"the branch parameter {branch!r} cannot be the curve's continuation "
                          f"parameter; put it first in --params or choose another --param")
@@ -87,7 +88,6 @@ def cmd_boundary(args) -> int:
         c.to_csv(args.out)
     print(f"wrote {args.out}")
     if args.json:
-        from ..cli import write_json
 
         write_json(args.json, {"model": c.model, "params": list(c.params), "event": c.event,
                                "segments": [{"limit": s.limit, "held": s.held,
@@ -123,15 +123,20 @@ def _segments_csv(segs, path) -> None:
 
 
 def cmd_sensitivity(args) -> int:
+    from ..curves import sensitivity
     from ..models import get_model
-    from . import sensitivity
 
     model = get_model(args.model)
-    from ..cli import parse_sets
 
-    at = {**parse_sets(args.set, model), **_pairs(args.at, model)}
+    check_output(args.json, "--json", (".json",))
+    at = {**parse_sets(args.set, model, args.param_set), **_pairs(args.at, model)}
     wrt = _names(args.wrt, "--wrt") if args.wrt else None
     param = _branch_param(model, [], args.param)
+    for k in wrt or []:
+        model.check_name(k)
+        if k == param:
+            raise ParseError(f"--wrt {k}: {k!r} is the branch parameter (the event's own "
+                             "value); differentiate by other parameters")
     S = sensitivity(model, at, wrt, param=param, engage=args.engage, start=args.start,
                     stop=args.stop, available=args.available)
     where = ", ".join(f"{k}={v:g}" for k, v in at.items()) or "defaults"
@@ -179,7 +184,8 @@ def register(sub) -> None:
     b.add_argument("--param", default=None,
                    help="the branch parameter the event is located on (default eta)")
     b.add_argument("--from", dest="start", type=float, default=None,
-                   help="branch start (default 1e-3 x available)")
+                   help="branch start (default: up from 1e-3 x available, or, where that "
+                   "branch does not engage, down from 2 x available)")
     b.add_argument("--to", dest="stop", type=float, default=None,
                    help="branch end (default: available)")
     b.add_argument("--available", type=float, default=1.0,
@@ -187,8 +193,7 @@ def register(sub) -> None:
     b.add_argument("--range", default=None, metavar="P2=LO:HI",
                    help="range of the second parameter along the curve (default: its allowed "
                    "range, or start/100 to start*100 for a positive parameter)")
-    b.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="fix a parameter (also the curve's start point)")
+    add_parameter_options(b)
     b.add_argument("--all-limits", action="store_true",
                    help="the whole boundary of the reachable set: from every corner where "
                    "another limit (a declared constraint, or the throttle) starts to bind, "
@@ -224,12 +229,13 @@ def register(sub) -> None:
                    help="fold, hopf, boundary or level:EXPR=VALUE (default: the model's "
                    "engagement condition)")
     s.add_argument("--from", dest="start", type=float, default=None,
-                   help="branch start (default 1e-3 x available)")
+                   help="branch start (default: up from 1e-3 x available, or, where that "
+                   "branch does not engage, down from 2 x available)")
     s.add_argument("--to", dest="stop", type=float, default=None,
-                   help="branch end (default 10 x available, within the parameter's range)")
+                   help="branch end (default 10 x available going up, 1e-3 x available "
+                   "going down)")
     s.add_argument("--available", type=float, default=1.0,
                    help="scales the default branch range (default 1: full thrust)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="fix a parameter (repeatable; --at takes precedence)")
+    add_parameter_options(s)
     s.add_argument("--json", help="write the result as JSON")
     s.set_defaults(func=cmd_sensitivity)

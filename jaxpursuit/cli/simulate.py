@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import sys
+
+from ._common import (
+    FIGURE_EXTS,
+    add_parameter_options,
+    check_output,
+    parse_sets,
+    say,
+    write_csv,
+    write_json,
+)
 
 __all__ = ["register"]
-
-
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def _pairs(items, what: str) -> dict:
@@ -51,14 +56,15 @@ def _real_time(model):
 
 
 def cmd_portrait(args) -> int:
-    from ..cli import parse_sets, write_json
     from ..models import get_model
-    from . import portrait_data
+    from ..simulate import portrait_data
 
+    check_output(args.out, "--out", FIGURE_EXTS)
+    check_output(args.json, "--json", (".json",))
     model = get_model(args.model)
     if args.real_time:
         model = _real_time(model)
-    sets = parse_sets(args.set, model)
+    sets = parse_sets(args.set, model, args.param_set)
     axes = tuple(s.strip() for s in args.axes.split(",")) if args.axes else None
     try:
         nx, ny = (int(v) for v in args.starts.lower().split("x"))
@@ -67,10 +73,11 @@ def cmd_portrait(args) -> int:
     if nx < 1 or ny < 1 or args.field < 2:
         raise ValueError(f"--starts needs at least 1x1 start points and --field at least 2, "
                          f"got --starts {args.starts} --field {args.field}")
-    _progress(f"phase portrait of {model.name} (compiling...)")
+    xlim, ylim = _range(args.xlim, "--xlim"), _range(args.ylim, "--ylim")
+    fixed = _pairs(args.x0, "--x0")
+    say(f"phase portrait of {model.name} (compiling: cached on disk for the next run)")
     data = portrait_data(
-        model, sets, axes=axes, xlim=_range(args.xlim, "--xlim"),
-        ylim=_range(args.ylim, "--ylim"), fixed=_pairs(args.x0, "--x0"), n_field=args.field,
+        model, sets, axes=axes, xlim=xlim, ylim=ylim, fixed=fixed, n_field=args.field,
         n_starts=(nx, ny), t_span=args.t_span, both_directions=not args.forward_only,
         rtol=args.rtol,
     )
@@ -99,12 +106,16 @@ def cmd_portrait(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from ..cli import parse_sets, write_csv, write_json
     from ..models import ModelError, get_model
-    from . import centre_state, parse_schedule, simulate, status_message
+    from ..simulate import centre_state, parse_schedule, simulate, status_message
 
+    check_output(args.out, "--out", (".csv",))
+    check_output(args.json, "--json", (".json",))
+    check_output(args.plot, "--plot", FIGURE_EXTS)
+    if args.max_steps is not None and not 1 <= args.max_steps <= 10_000_000:
+        raise ModelError(f"--max-steps must be between 1 and 10000000, got {args.max_steps}")
     model = get_model(args.model)
-    sets = parse_sets(args.set, model)
+    sets = parse_sets(args.set, model, args.param_set)
     schedules = {}
     for text in args.throttle or []:
         name, sched = parse_schedule(text, model, sets)
@@ -130,7 +141,7 @@ def cmd_simulate(args) -> int:
                          "time)")
     if args.n_save < 2:
         raise ModelError(f"--n-save must be at least 2, got {args.n_save}")
-    _progress(f"simulating {model.name} (compiling...)")
+    say(f"simulating {model.name} (compiling: cached on disk for the next run)")
     h = simulate(
         model, x0, t0=args.t0, t1=args.t1, params=sets, schedules=schedules,
         r_capture=args.until_capture, conditions=args.stop_when or (), n_save=args.n_save,
@@ -182,8 +193,7 @@ def register(sub) -> None:
     )
     p.add_argument("--model", required=True,
                    help="model name or FILE.py:NAME (see `jaxpursuit models`)")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="set a parameter (repeatable)")
+    add_parameter_options(p)
     p.add_argument("--real-time", action="store_true",
                    help="use the model's real-time form (paperXd -> paperXd_rt: R in m, t in s)")
     p.add_argument("--axes", metavar="X,Y", help="the two plotted states (default: first two)")
@@ -232,8 +242,7 @@ def register(sub) -> None:
     )
     s.add_argument("--model", required=True,
                    help="model name or FILE.py:NAME (see `jaxpursuit models`)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="set a parameter (repeatable)")
+    add_parameter_options(s)
     s.add_argument("--throttle", "--schedule", action="append", metavar="SPEC",
                    help="a parameter schedule, e.g. 'step:t=10,eta=0.66' (repeatable)")
     s.add_argument("--x0", action="append", metavar="STATE=VALUE",

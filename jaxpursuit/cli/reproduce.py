@@ -3,14 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+from ._common import ParseError
 
 __all__ = ["register"]
 
 
-def cmd_reproduce(args) -> int:
-    from . import reproduce
+def _check_folder(path: str) -> None:
+    """The output folder: an existing writable folder, or one that can be created."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ParseError(f"--out {path}: is a file, not a folder; give a folder name")
+    probe = path
+    while not os.path.exists(probe):
+        probe = os.path.dirname(os.path.abspath(probe))
+    if not os.access(probe, os.W_OK):
+        raise ParseError(f"--out {path}: {probe} is not writable; choose another folder")
 
+
+def cmd_reproduce(args) -> int:
+    from ..report import reproduce
+
+    _check_folder(args.out)
     S = reproduce(args.out, quick=args.quick)
     print(f"wrote {', '.join(S['files'])} to {args.out}/")
     status = S["reachable"].get("status")
