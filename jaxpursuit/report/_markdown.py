@@ -167,7 +167,7 @@ def report(S: dict, items: list[dict]) -> str:
         "paper says, and the whole `r > 0, k > 0` branch is stable. (That change comes "
         "from the paper's drag `C2 k^2`, which is even in `k` and so accelerates a pursuer "
         "moving backwards; with drag opposing motion, as in the `aero3d` model, the `k < 0` "
-        "branches keep the 2-D model's stability — see the README.) Fig. 8 shows the "
+        "branches keep the 2-D model's stability — see docs/aircraft.md.) Fig. 8 shows the "
         "`k > 0` half (the paper's focus): the `k < 0` half has the same `r(eta)` and "
         "`-k(eta)`, and its two unstable branches drawn on top of each other would read as "
         "a solid line; Fig. 7 shows all four. `phi` is on `(-pi, pi)` in Figs. 7-8 and on "
