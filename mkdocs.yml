@@ -75,7 +75,7 @@ plugins:
             show_root_full_path: true
             members_order: source
             filters: ["!^_"]
-            heading_level: 2
+            heading_level: 3
             merge_init_into_class: true
             show_signature_annotations: false
             separate_signature: true
