@@ -138,7 +138,6 @@ def capture_time_map(
             k: np.asarray(v).tolist() for k, v in cols.items()}, "params": params,
             "x0": x0, "schedules": repr(schedules), "r_capture": r_capture, "t0": t0,
             "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk, "max_steps": max_steps}
-        meta["model_fingerprint"] = model.fingerprint()  # a resume must match the model
         store = ChunkStore(f"{out}.chunks", meta, resume)
 
     def report(i, n, done, total_, seconds):

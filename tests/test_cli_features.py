@@ -1,0 +1,84 @@
+"""The command line's conveniences and the small API contracts they rest on."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxpursuit as jp
+from jaxpursuit.cli import main
+from jaxpursuit.models import ModelError
+
+from .conftest import C1, C2, ETA_E
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"jaxpursuit {jp.__version__}"
+
+
+def test_models_by_name(capsys):
+    assert main(["models", "paper3d"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("paper3d:") and "paper2d:" not in out
+    assert main(["models", "aero3d"]) == 0
+    assert "set textbook" in capsys.readouterr().out
+
+
+def test_continue_without_out_prints_the_summary(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc = main(["--quiet", "continue", "--model", "paper3d", "--param", "eta", "--from", "0.3",
+               "--to", "1"])
+    cap = capsys.readouterr()
+    assert rc == 0 and cap.err == ""  # --quiet: no progress lines
+    assert cap.out.startswith("boundary: ")
+    line = [s for s in cap.out.splitlines() if s.strip().startswith("boundary:")][-1]
+    assert float(line.split("eta=")[1].split()[0]) == pytest.approx(ETA_E, rel=1e-10)
+    assert list(tmp_path.iterdir()) == []  # nothing written without --out
+
+
+def test_parameter_set_values():
+    aero = jp.get_model("aero3d")
+    vals = aero.parameter_set("textbook")
+    assert vals["CL0"] == 0.0 and vals["K"] == pytest.approx(0.113670)
+    vals["K"] = 9.0  # a copy: the model's set is unchanged
+    assert aero.parameter_set("textbook")["K"] == pytest.approx(0.113670)
+    with pytest.raises(ModelError, match="its sets are: .*textbook"):
+        aero.parameter_set("nope")
+    from jaxpursuit.cli import parse_sets
+
+    got = parse_sets(["K=0.2"], aero, "textbook")
+    assert got["K"] == 0.2 and got["CD0"] == pytest.approx(0.102259)
+
+
+def test_constants_defaults_and_types():
+    c = jp.constants({})
+    assert c == jp.constants()
+    assert all(isinstance(v, float) for v in c.values())
+    assert c["C1"] == pytest.approx(C1, rel=1e-15) and c["C2"] == pytest.approx(C2, rel=1e-15)
+    assert c["eta_engage"] == pytest.approx(ETA_E, rel=1e-15)
+    assert c["V_max"] == pytest.approx(math.sqrt(2 * 49817.6 / (1.225 * 37.16 * 0.1423)),
+                                       rel=1e-15)
+    # arrays broadcast
+    arr = jp.constants({"a": np.array([100.0, 200.0])})
+    np.testing.assert_allclose(arr["C2"], [C2, 2 * C2], rtol=1e-15)
+
+
+def test_model_wrap_periodic_states():
+    m = jp.get_model("paper2d")
+    x = jnp.array([[0.5, 7.0], [0.5, -4.0], [0.5, math.pi]])
+    w = np.asarray(m.wrap(x))
+    np.testing.assert_allclose(w[:, 0], 0.5)
+    np.testing.assert_allclose(w[:, 1], [7.0 - 2 * math.pi, -4.0 + 2 * math.pi, math.pi],
+                               atol=1e-15)
+
+
+def test_event_brackets_in_increasing_order():
+    b = jp.continuation("paper3d", 0.3, 1.0, param="eta")
+    for e in b.event_list():
+        lo, hi = e["bracket"]
+        assert lo <= e["param"] <= hi or not e["converged"]
+        assert lo <= hi
