@@ -177,7 +177,7 @@ def register(sub) -> None:
     s.add_argument("--processes", type=int, default=1, metavar="N",
                    help="run on N local processes of one JAX cluster (loopback coordinator); "
                    "on a cluster start one process per host/GPU with JAXPURSUIT_* variables "
-                   "instead (README: Distributed sweeps)")
+                   "instead (docs/distributed.md)")
     s.set_defaults(func=cmd_sweep)
     global _PARSER
     _PARSER = s
