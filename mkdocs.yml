@@ -32,6 +32,7 @@ nav:
       - Two-parameter curves: curves.md
       - Simulation and ensembles: simulation.md
       - Distributed runs: distributed.md
+      - Checkpoints: checkpoints.md
       - The real aircraft: aircraft.md
       - Command line: cli.md
   - The paper, reproduced: paper/report.md

@@ -16,12 +16,8 @@ the store. No array crosses a process, so the result is the single-process one b
 from __future__ import annotations
 
 import hashlib
-import json
 import math
-import os
-import pathlib
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping
 
@@ -29,18 +25,25 @@ import jax
 import numpy as np
 
 from . import _distributed as _dist
+from . import _store as _store_mod
 from ._distributed import IncompleteRun, init_from_env, is_main_process
+from ._store import (
+    ChunkStore,
+    CorruptChunk,
+    GridError,
+    StoreError,
+    StoreLocked,
+    break_lock,
+    missing_chunks,
+)
 
 __all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "GridError", "IncompleteRun",
-           "init_from_env", "is_main_process", "missing_chunks"]
+           "init_from_env", "is_main_process", "missing_chunks", "StoreError", "StoreLocked",
+           "CorruptChunk", "break_lock"]
 
 # join the cluster named by JAXPURSUIT_COORDINATOR/... (or JAXPURSUIT_DISTRIBUTED=auto) now,
 # before anything computes: a user's script then runs unchanged on several processes
 init_from_env()
-
-
-class GridError(ValueError):
-    """A bad grid: an empty axis, a non-positive value on a log axis, an unknown name."""
 
 
 def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:
@@ -135,111 +138,6 @@ class Grid:
         return h.hexdigest()[:16]
 
 
-class ChunkStore:
-    """Finished chunks on disk: ``DIR/meta.json`` and one ``chunk_NNNNNN.npz`` per chunk,
-    each written atomically (temporary file, then rename), so a killed run loses at most
-    the chunk in flight.
-
-    Arguments:
-        path: the directory.
-        meta: what identifies the run (grid fingerprint, model, settings, chunk size); a
-            resume with different ``meta`` is refused.
-        resume: continue an existing directory; without it an existing directory is an
-            error (so a half-finished sweep is never overwritten by accident).
-    """
-
-    def __init__(self, path, meta: dict, resume: bool):
-        self.path = pathlib.Path(path)
-        self.meta = json.loads(json.dumps(meta, sort_keys=True, default=str))
-        if _dist.process_count() == 1:
-            self._open(resume)
-            return
-        # several processes: process 0 checks or creates the directory, the others follow
-        # its verdict (the store is on a file system all of them see)
-        key = _dist.next_key("store")
-        if _dist.process_index() == 0:
-            try:
-                self._open(resume)
-            except Exception as e:
-                _dist.publish(key, f"{e}")
-                raise
-            _dist.publish(key, "")
-        else:
-            err = _dist.wait_for(key)
-            if err:
-                raise GridError(err)
-            self._open(resume=True)
-
-    def _open(self, resume: bool) -> None:
-        mfile = self.path / "meta.json"
-        if self.path.exists() and any(self.path.iterdir()):
-            if not resume:
-                raise GridError(f"checkpoint directory {self.path} exists from an unfinished "
-                                "run: pass --resume to continue it, or delete it")
-            old = json.loads(mfile.read_text()) if mfile.exists() else None
-            if old != self.meta:
-                raise GridError(f"checkpoint directory {self.path} belongs to a different "
-                                "sweep (grid, model, settings or chunk size differ); use "
-                                "another --out or delete it")
-        else:
-            self.path.mkdir(parents=True, exist_ok=True)
-            self._atomic_write(mfile, json.dumps(self.meta, sort_keys=True).encode())
-
-    def write_plan(self, n_chunks: int, n_lanes: int) -> None:
-        """``plan.json``: how many chunks the run has (so a launcher can name the missing
-        ones); not part of ``meta`` and the same for any number of processes or devices."""
-        self._atomic_write(self.path / "plan.json",
-                           json.dumps({"n_chunks": n_chunks, "n_lanes": n_lanes}).encode())
-
-    def _file(self, i: int) -> pathlib.Path:
-        return self.path / f"chunk_{i:06d}.npz"
-
-    def has(self, i: int) -> bool:
-        return self._file(i).exists()
-
-    def load(self, i: int) -> dict:
-        with np.load(self._file(i)) as z:
-            return {k: z[k] for k in z.files}
-
-    def save(self, i: int, data: dict) -> None:
-        fd, tmp = tempfile.mkstemp(dir=self.path, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **data)
-        os.replace(tmp, self._file(i))
-
-    def _atomic_write(self, path, blob: bytes) -> None:
-        fd, tmp = tempfile.mkstemp(dir=self.path, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(blob)
-        os.replace(tmp, path)
-
-    def missing(self, n_chunks: int) -> list[int]:
-        return [i for i in range(n_chunks) if not self.has(i)]
-
-    def remove(self) -> None:
-        for f in self.path.iterdir():
-            f.unlink()
-        self.path.rmdir()
-
-
-def missing_chunks(path) -> list[int] | None:
-    """The chunks a checkpoint directory still lacks (``None`` if it has no plan yet).
-
-    Arguments:
-        path: a checkpoint directory (``OUT.chunks/`` of a sweep written to ``OUT``).
-
-    Returns:
-        the sorted indices of the chunks without a ``chunk_NNNNNN.npz`` file (empty when the
-        run is complete), or ``None`` when the directory has no readable ``plan.json``.
-    """
-    path = pathlib.Path(path)
-    try:
-        n = json.loads((path / "plan.json").read_text())["n_chunks"]
-    except (OSError, ValueError, KeyError):
-        return None
-    return [i for i in range(n) if not (path / f"chunk_{i:06d}.npz").exists()]
-
-
 def _devices():
     """This process's devices (chunks never span processes or devices): ``(devices or
     None for one, count)``."""
@@ -313,18 +211,55 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     c = min(int(chunk), N)
     n_chunks = int(math.ceil(N / c))
     n_groups = int(math.ceil(n_chunks / ndev))
-    if store is not None and rank == 0:
-        store.write_plan(n_chunks, N)
+    # the inputs are valid: only now is the store created (locked, its chunks verified)
+    parts = _open_store(store, n_chunks, N, c, nproc, rank) if store is not None else {}
+    try:
+        return _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store,
+                    parts, progress, label, jit, nproc, rank)
+    except BaseException:
+        if store is not None and rank == 0:
+            store.abort()  # the lock back; no directory left when it holds no chunk
+        raise
+    finally:
+        if store is not None:
+            _store_mod._ACTIVE.discard(str(store.path))
+
+
+def _open_store(store: ChunkStore, n_chunks: int, N: int, c: int, nproc: int,
+                rank: int) -> dict:
+    """Process 0 opens the store (:meth:`ChunkStore.begin`), the others wait for its
+    verdict. Returns the verified chunks already on disk (process 0; ``{}`` elsewhere)."""
+    if nproc == 1:
+        return store.begin(n_chunks, N, c)
+    key = _dist.next_key("begin")
+    if rank == 0:
+        try:
+            done = store.begin(n_chunks, N, c)
+        except BaseException as e:
+            _dist.publish(key, f"{e}" or type(e).__name__)
+            raise
+        _dist.publish(key, "")
+        return done
+    store._plan = (n_chunks, N, c)
+    err = _dist.wait_for(key)
+    if err:
+        raise StoreError(err)
+    return {}
+
+
+def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, parts,
+         progress, label, jit, nproc, rank):
     claim = _dist.claimer(n_chunks, ndev, nproc, rank)
     keep = rank == 0 or store is None  # only process 0 returns the lanes
+    if not keep:
+        parts = {}
     tag = label if nproc == 1 else f"{label} p{rank}/{nproc}"
     jfn = jax.jit(fn) if jit else fn
-    parts: dict = {}
     t0 = time.perf_counter()
     g = done = 0
     while (ids := claim()) is not None:
         real = [i for i in ids if i < n_chunks]
-        todo = [i for i in real if store is None or not store.has(i)]
+        todo = [i for i in real if i not in parts and (store is None or not store.has(i))]
         if todo:
             # one chunk per local device, each the same single-device program (dispatched
             # asynchronously, so the devices run at once): a chunk's result does not depend
@@ -373,15 +308,22 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         if rank != 0:
             return None
     if store is not None:
-        miss = []
+        miss, bad = [], []
         for i in range(n_chunks):
-            if i not in parts:
-                if store.has(i):
-                    parts[i] = store.load(i)
-                else:
-                    miss.append(i)
+            if i in parts:
+                continue
+            if not store.has(i):
+                miss.append(i)
+                continue
+            try:
+                parts[i] = store.load(i)
+            except CorruptChunk as e:  # damaged after it was written: named, recomputed
+                store.discard(i)
+                bad.append(f"{e}; deleted")
+                miss.append(i)
         if miss:
             raise IncompleteRun(f"[{tag}] chunks {_ranges(miss)} are missing from "
-                                f"{store.path}: rerun with --resume (resume=True) to compute "
-                                "only these", miss)
+                                f"{store.path}" + (f" ({'; '.join(bad)})" if bad else "")
+                                + ": rerun with --resume (resume=True) to compute only "
+                                "these", miss)
     return {k: np.concatenate([parts[i][k] for i in range(n_chunks)]) for k in parts[0]}

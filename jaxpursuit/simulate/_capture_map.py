@@ -133,11 +133,15 @@ def capture_time_map(
     store = None
     if out is not None:
         from ..batch import ChunkStore
+        from ..batch._store import describe
 
         meta = {"kind": "capture_time_map", "model": model.name, "grid": {
             k: np.asarray(v).tolist() for k, v in cols.items()}, "params": params,
             "x0": x0, "schedules": repr(schedules), "r_capture": r_capture, "t0": t0,
             "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk, "max_steps": max_steps}
+        # a resume must match the model and the integration settings too
+        meta.update(model_fingerprint=model.fingerprint(), solver=describe(solver),
+                    conditions=[describe(c) for c in conditions])
         store = ChunkStore(f"{out}.chunks", meta, resume)
 
     def report(i, n, done, total_, seconds):

@@ -174,6 +174,8 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
             "record": rec, "levels": levels, "engage": [kind, engage_expr], "chunk": chunk,
             "settings": repr(settings),
             "through_singular": through_singular}
+    if out is not None:  # what the chunks depend on beyond the names: a resume must match it
+        meta["model_fingerprint"] = model.fingerprint()
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
     pts = grid.points()
     res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress, jit=False)
