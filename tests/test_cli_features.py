@@ -82,3 +82,32 @@ def test_event_brackets_in_increasing_order():
         lo, hi = e["bracket"]
         assert lo <= e["param"] <= hi or not e["converged"]
         assert lo <= hi
+
+
+LORENZ = '''
+import jax.numpy as jnp
+import jaxpursuit as jp
+
+def f(x, p):
+    X, Y, Z = x
+    return jnp.stack([p["sigma"] * (Y - X), X * (p["rho"] - Z) - Y, X * Y - p["beta"] * Z])
+
+MODEL = jp.Model("lorenz_cli", f, ("X", "Y", "Z"),
+                 {"sigma": jp.Param(10.0), "rho": jp.Param(2.0), "beta": jp.Param(8.0 / 3.0)},
+                 guess=(1.6, 1.6, 1.0))
+'''
+
+
+def test_user_model_long_branch_with_default_settings(tmp_path, capsys):
+    """A branch of arclength ~40 (Lorenz, rho from 2 to 30) reaches its end with the
+    command line's defaults (the step bound scales with the range) and finds the Hopf point
+    rho_H = sigma (sigma + beta + 3) / (sigma - beta - 1) = 470/19."""
+    path = tmp_path / "lorenz.py"
+    path.write_text(LORENZ)
+    rc = main(["continue", "--model", f"{path}:MODEL", "--param", "rho", "--from", "2",
+               "--to", "30"])
+    out = capsys.readouterr().out
+    assert rc == 0 and out.startswith("reached_end"), out
+    hopf = [s for s in out.splitlines() if s.strip().startswith("hopf:")]
+    assert len(hopf) == 1
+    assert float(hopf[0].split("rho=")[1].split()[0]) == pytest.approx(470 / 19, rel=1e-10)
