@@ -26,6 +26,7 @@ import numpy as np
 
 from jaxpursuit.models import aero
 from jaxpursuit.plot.aero import reachable_set_figure, reachable_sets
+from jaxpursuit.reachable import limits
 
 # docs/reference-values.md: eta_min at (1000 m, 0.1 rad/s), F18-SA
 ORACLE_F18_1000 = 0.68683838
@@ -33,7 +34,7 @@ ORACLE_F18_1000 = 0.68683838
 
 def closed_form_labels(set_name, a, w, available=1.0):
     """The binding limit from the closed forms: 0 none, 1 thrust, 2 stall, 3 structure."""
-    e = aero.steady_engagement(a, w, set_name=set_name)
+    e = limits.steady_engagement(a, w, set_name=set_name)
     p = aero.aircraft_values(set_name)
     return np.where(e["eta_min"] > available, 1,
                     np.where(e["CL_req"] > p["CLmax"], 2,
@@ -63,7 +64,7 @@ def main(argv=None):
         b = ds["binding"].values
         agree = np.mean(b == closed_form_labels(name, A, W))
         em = ds["eta_min"].values
-        ref = aero.steady_engagement(A, W, set_name=name)["eta_min"]
+        ref = limits.steady_engagement(A, W, set_name=name)["eta_min"]
         ok = np.isfinite(em)
         err = np.max(np.abs(em[ok] / ref[ok] - 1)) if ok.any() else float("nan")
         print(f"{name:>8}: {np.sum(b == 0)} of {b.size} points engageable, "
@@ -77,9 +78,9 @@ def main(argv=None):
         assert abs(got / ORACLE_F18_1000 - 1) < 1e-8
     else:
         p = aero.aircraft_values("textbook")
-        print(f"textbook closed forms: a_min = {aero.a_min(p):.2f} m, "
-              f"omega_max = {aero.omega_max(p):.5f} rad/s, stall curve for a > "
-              f"{aero.stall_a_min(p):.1f} m")
+        print(f"textbook closed forms: a_min = {limits.a_min(p):.2f} m, "
+              f"omega_max = {limits.omega_max(p):.5f} rad/s, stall curve for a > "
+              f"{limits.stall_a_min(p):.1f} m")
     png = out / "reachable_set.png"
     reachable_set_figure(datasets, png)
     print(f"wrote {png} and {', '.join(f'reachable_{s}.nc' for s in datasets)} in {out}")

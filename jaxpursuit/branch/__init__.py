@@ -18,7 +18,7 @@ from jax.custom_batching import custom_vmap
 
 from ..models import Model, ModelError, get_model
 from ._engine import ContinuationProblem, run_batch
-from ._levels import Level, parse_level
+from ._levels import Level, engagement_condition, parse_level
 from ._newton import newton
 from ._result import (
     EVENT_KINDS,
@@ -41,7 +41,10 @@ __all__ = [
     "Events",
     "Level",
     "parse_level",
+    "engagement_condition",
     "STATUS",
+    "MAX_STEPS",
+    "START_FAILED",
     "EVENT_KINDS",
     "status_message",
     "start_state",

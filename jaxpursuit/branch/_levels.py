@@ -11,7 +11,7 @@ import jax.numpy as jnp
 
 from ..models import Model, ModelError
 
-__all__ = ["Level", "parse_level"]
+__all__ = ["Level", "parse_level", "engagement_condition"]
 
 _FUNCS = {
     name: getattr(jnp, name)
@@ -100,3 +100,27 @@ def _parse_text(model: Model, text: str) -> Level:
         )
 
     return Level(text, fn)
+
+
+def engagement_condition(model: Model, engage: str | None):
+    """``(kind, level expression)`` of the event that means engagement.
+
+    ``None`` takes the model's first level (``k=1`` for the paper's models), else the
+    singular boundary; ``"boundary"`` or ``"level:EXPR=VALUE"`` choose explicitly.
+
+    Arguments:
+        model: a :class:`~jaxpursuit.models.Model`.
+        engage: ``None``, ``"boundary"`` or ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``).
+
+    Returns:
+        ``("level", "EXPR=VALUE")`` or ``("boundary", None)``; a :class:`ModelError` for
+        any other text.
+    """
+    if engage is None:
+        return ("level", model.levels[0]) if model.levels else ("boundary", None)
+    if engage == "boundary":
+        return ("boundary", None)
+    if engage.startswith("level:"):
+        return ("level", engage[len("level:"):])
+    raise ModelError(f"engage must be 'boundary' or 'level:EXPR=VALUE', got {engage!r} "
+                     "(e.g. --engage level:k=1, or leave it out for the model's first level)")

@@ -45,8 +45,9 @@ def _branch_param(model, params, given):
 
 
 def cmd_boundary(args) -> int:
-    from ..curves import boundary, event_curve, reachable_boundary
+    from ..curves import event_curve
     from ..models import get_model
+    from ..reachable import boundary, reachable_boundary
 
     check_output(args.out, "--out", (".csv",))
     check_output(args.json, "--json", (".json",))

@@ -113,7 +113,7 @@ def cmd_sweep(args) -> int:
         sub = ds.isel({k: 0 for k in names[2:]})
         lines = []
         if args.boundary:
-            from ..curves import boundary_agreement, boundary_for_sweep
+            from ..reachable import boundary_agreement, boundary_for_sweep
 
             say(f"tracing the engagement boundary over ({names[0]}, {names[1]}) as a curve "
                 "(compiling: cached on disk for the next run)")

@@ -17,17 +17,18 @@ from ..branch import (
     Settings,
     continuation,
     continuation_batch,
+    engagement_condition,
     parse_level,
     status_message,
 )
 from ..linalg import cofactor_kernel
-from ..models import ModelError, get_model
+from ..models import get_model
 from ._augmented import augmented_model, coord_name, is_log
 from ._conditions import EventSpec, branch_functions, lyapunov1, omega2
 from ._conditions import field as event_field
 
-__all__ = ["Curve", "CurveError", "locate_event", "event_curve", "boundary", "curve_problem",
-           "parse_event", "reachable_boundary"]
+__all__ = ["Curve", "CurveError", "locate_event", "event_curve", "limit_curve", "curve_problem",
+           "parse_event", "default_range"]
 
 #: the detectors a curve runs: its own turning points (and cusps), branch points, and the
 #: level events (codimension-two tests, limits, user levels); no spectra of the augmented
@@ -65,8 +66,6 @@ def parse_event(model, text: str | None):
         and hopf). Raises :class:`CurveError` for other text.
     """
     if text is None:
-        from ..sweeps import engagement_condition
-
         kind, expr = engagement_condition(model, None)
         text = "boundary" if kind == "boundary" else f"level:{expr}"
     if text in ("fold", "hopf"):
@@ -236,7 +235,10 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     return EventSpec("touch" if touch else "level", level, param, regular), x, val
 
 
-def _default_range(model, name, v):
+def default_range(model, name, v):
+    """``(lo, hi)``: the range a curve in parameter ``name`` explores from its value ``v``
+    (two decades each way for a positive parameter, else its allowed range or ten times
+    ``max(1, |v|)`` each way)."""
     ps = model.params[name]
     if is_log(ps):
         return v / 100.0, v * 100.0
@@ -401,7 +403,7 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
                          "the event is located")
     locate_at = {k: v for k, v in fixed_all.items() if k != branch}
     spec, x, val = locate_event(model, event, branch, start, stop, locate_at, x0=x0)
-    lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
+    lo, hi = range if range is not None else default_range(model, p2, fixed_all[p2])
     if not lo < fixed_all[p2] < hi:
         raise CurveError(f"the start value {p2} = {fixed_all[p2]:g} must lie inside the curve's "
                          f"range ({lo:g}, {hi:g}); widen range= (--range) or start from "
@@ -419,7 +421,7 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
         model.check_value(branch, hold)
         # move along p1 (p2 fixed) until branch = hold or a constraint binds
         fixed[branch] = val
-        l1_, h1_ = _default_range(model, p1, fixed_all[p1])
+        l1_, h1_ = default_range(model, p1, fixed_all[p1])
         prob, aug, B, logs, _ = _run_halves(
             model, spec, (branch,), p1, (), (f"{branch}={hold!r}",), x, {branch: val},
             fixed, fixed_all[p1], l1_, h1_, settings)
@@ -435,7 +437,7 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
                  if is_log(model.params[p1]) else abs(e[p1] - fixed_all[p1]))
         x = np.array([e0["state"][s] for s in model.states])
         limit = e0["kind"] if e0["kind"] in model.constraints else "thrust"
-        return _limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
+        return limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
                             {p1: e0[p1], branch: e0[branch]}, fixed, fixed_all[p2], lo, hi,
                             settings, tuple(levels))
     prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, tuple(levels), x,
@@ -457,7 +459,7 @@ def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, lim
     return cur
 
 
-def _limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo, hi,
+def limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo, hi,
                  settings, levels=()):
     """The curve in ``params`` on which engagement meets ``limit``: ``"thrust"`` (the
     branch parameter held at ``hold``) or a declared constraint (its margin zero at the
@@ -480,127 +482,3 @@ def _limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, l
                       "thrust" if limit == "thrust" and branch == "eta" else limit)
     cur._branch, cur._hold = branch, float(hold)
     return cur
-
-
-def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=None, stop=None,
-             available=1.0, at=None, range=None, settings=None):
-    """The engagement boundary of the reachable set as a curve in ``params``: where the
-    minimal engaging ``param`` (the throttle) equals ``available``, or where a declared
-    constraint starts to bind at engagement.
-
-    Arguments:
-        model: a model or its name.
-        params: the plane of the curve (default ``("a", "omega")``).
-        param: the branch parameter whose minimal engaging value is bounded (``eta``).
-        engage: the engagement event (default: the model's, see
-            :func:`jaxpursuit.sweeps.engagement_condition`).
-        start, stop: the branch range on which engagement is located (default
-            ``1e-3 * available`` to ``10 * available``: the start point may lie outside
-            the reachable set, the boundary is then approached from there).
-        available: the largest value of ``param`` (full thrust: 1).
-        at: the other parameters and the start point of the curve.
-        range: ``(lo, hi)`` of ``params[1]`` along the curve.
-        settings: continuation :class:`~jaxpursuit.branch.Settings` of the curve (default
-            :func:`curve_settings`).
-
-    Returns:
-        a :class:`Curve` (``limit``: ``thrust`` or the binding constraint).
-    """
-    model = get_model(model)
-    if param in params:
-        raise CurveError(f"{param!r} is the bounded parameter; the curve's parameters must be "
-                         "two others")
-    start = 1e-3 * available if start is None else start
-    stop = min(10.0 * available, model.params[param].upper) if stop is None else stop
-    return event_curve(model, engage, params, branch=param, start=start, stop=stop, at=at,
-                       hold=available, range=range, settings=settings)
-
-
-_ = (STATUS, ModelError)
-
-
-def _on_boundary(model, cur, branch, hold, tol=1e-9):
-    """Per point of a limit curve: whether every other limit holds there (the point is on
-    the boundary of the reachable set, not beyond a corner)."""
-    q = {k: jnp.asarray(v, jnp.float64) for k, v in model.parameters(cur._fixed).items()}
-    n = cur.n_points
-    cols = {k: jnp.asarray(v) for k, v in cur.values.items() if k in model.params}
-    X = jnp.asarray(np.stack([cur.values[s] for s in model.states], axis=1))
-
-    def one(x, pv):
-        qq = dict(q)
-        qq.update(pv)
-        ms = [jnp.asarray(fn(x, qq), jnp.float64) for c, fn in model.constraints.items()
-              if c != cur.limit]
-        m = jnp.min(jnp.stack(ms)) if ms else jnp.inf
-        return (m >= -tol) & (qq[branch] <= hold * (1 + tol) + tol)
-
-    if n == 0:
-        return np.zeros(0, bool)
-    return np.asarray(jax.jit(jax.vmap(one))(X, cols))
-
-
-def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=None,
-                       stop=None, available=1.0, at=None, range=None, settings=None,
-                       max_segments=8):
-    """The whole boundary of the reachable engagement set in ``params``: the curve of
-    :func:`boundary`, then from every corner (where another limit starts to bind) the curve
-    of that limit, until no new corner is met.
-
-    Arguments:
-        model: a model or its name.
-        params: the plane of the curves (default ``("a", "omega")``).
-        param: the branch parameter whose minimal engaging value is bounded (``eta``).
-        engage: the engagement event (default: the model's, see
-            :func:`jaxpursuit.sweeps.engagement_condition`).
-        start, stop: the branch range on which engagement is located (as in
-            :func:`boundary`: default ``1e-3 * available`` to ``10 * available``).
-        available: the largest value of ``param`` (full thrust: 1).
-        at: the other parameters and the start point of the first curve.
-        range: ``(lo, hi)`` of ``params[1]`` along the curves (default: a range around the
-            start value).
-        settings: continuation :class:`~jaxpursuit.branch.Settings` of each curve (default
-            :func:`curve_settings`).
-        max_segments: at most this many curves in all (the first included).
-
-    Returns:
-        a list of :class:`Curve` segments; each has ``limit`` and, in ``extra_columns``,
-        ``on_boundary`` (1 where every other limit holds: the part that bounds the set).
-    """
-    model = get_model(model)
-    first = boundary(model, params, param=param, engage=engage, start=start, stop=stop,
-                     available=available, at=at, range=range, settings=settings)
-    p1, p2 = params
-    fixed_all = {k: float(v) for k, v in model.parameters(at or {}).items()}
-    spec = first._spec  # the event as located for the first curve
-    lo, hi = range if range is not None else _default_range(model, p2, fixed_all[p2])
-    settings = settings or curve_settings()
-    segs = [first]
-    hold_name = f"{param}={available!r}"
-    queue = [(first, e) for e in first.events]
-    while queue and len(segs) < max_segments:
-        seg, e = queue.pop(0)
-        if e["kind"] in model.constraints and e["kind"] != seg.limit:
-            new = e["kind"]
-        elif e["kind"] == hold_name and seg.limit != "thrust":
-            new = "thrust"
-        else:
-            continue
-        if any(s.limit == new and any(all(abs(f[k] - e[k]) <= 1e-7 * abs(e[k]) for k in params)
-                                      for f in s.events) for s in segs):
-            continue  # that limit's curve through this corner is traced already
-        if not lo < e[p2] < hi:
-            continue
-        x = np.array([e["state"][s] for s in model.states])
-        vals = {p1: e[p1], param: e.get(param, available)}
-        try:
-            cur = _limit_curve(model, spec, new, params, param, available, x, vals,
-                               fixed_all, e[p2], lo, hi, settings)
-        except Exception as err:  # a corner that cannot be continued: reported, not fatal
-            seg.events.append({**e, "kind": f"{e['kind']} (not continued: {err})"})
-            continue
-        segs.append(cur)
-        queue += [(cur, ev) for ev in cur.events]
-    for s in segs:
-        s.extra_columns["on_boundary"] = _on_boundary(model, s, param, available).astype(int)
-    return segs

@@ -10,7 +10,7 @@ This module drives the engines; its own arithmetic is only the bisection of
   (one compiled batch, reused by every call) and :func:`refine_boundary` bisects a limit
   along a grid line with it;
 - :func:`reachable_set_figure` draws them: ``eta_min`` on log axes, the thrust, stall and
-  structural boundaries of :func:`jaxpursuit.models.aero.boundary_curves`, the points where
+  structural boundaries of :func:`jaxpursuit.models.limits.boundary_curves`, the points where
   a constraint binds hatched, and the paper's test point ``(100 m, 1 rad/s)``;
 - :func:`reproduce_reachable_set` does both and writes the datasets and the figure.
 """
@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from ..models import aero  # noqa: E402
+from ..reachable import limits  # noqa: E402
 from .maps import reachable_heatmap  # noqa: E402
 
 __all__ = ["reachable_sets", "engagement", "refine_boundary", "reachable_set_figure",
@@ -284,7 +285,7 @@ def reachable_set_figure(datasets: dict, path=None, available: float = 1.0,
                                                      masked["eta_min"].values[bound])
         A = np.geomspace(float(ds["a"].min()), float(ds["a"].max()), n_curve)
         curves = []
-        for xs, ys, lab in aero.boundary_curves(A, name, available=available):
+        for xs, ys, lab in limits.boundary_curves(A, name, available=available):
             ys = np.where(np.asarray(ys) > 0, ys, np.nan)
             if np.isfinite(ys).any():
                 curves.append((xs, ys, lab))
@@ -300,7 +301,7 @@ def reachable_set_figure(datasets: dict, path=None, available: float = 1.0,
         handles = [h for h in ax.get_legend().legend_handles if h.get_label() not in labels]
         handles += lines + _binding_overlay(ax, ds, "a", "omega")
         if point is not None:
-            req = aero.steady_engagement(point[0], point[1], set_name=name)
+            req = limits.steady_engagement(point[0], point[1], set_name=name)
             (mk,) = ax.plot([point[0]], [point[1]], marker="*", ms=13, color="w",
                             mec="k", ls="none",
                             label=f"paper's point: eta_min {float(req['eta_min']):.3g}, "

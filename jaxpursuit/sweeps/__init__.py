@@ -19,35 +19,18 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..batch import ChunkStore, Grid, GridError, run_chunked
-from ..branch import STATUS, ContinuationProblem, Settings, continuation_batch
+from ..branch import (
+    STATUS,
+    ContinuationProblem,
+    Settings,
+    continuation_batch,
+    engagement_condition,
+)
 from ..branch._engine import K_BOUNDARY, K_LEVEL, K_TYPE
 from ..models import ModelError, get_model
 from ..stability import TYPES, classify
 
 __all__ = ["sweep", "sweep_settings", "engagement_condition"]
-
-
-def engagement_condition(model, engage: str | None):
-    """``(kind, level expression)`` of the event that means engagement.
-
-    ``None`` takes the model's first level (``k=1`` for the paper's models), else the
-    singular boundary; ``"boundary"`` or ``"level:EXPR=VALUE"`` choose explicitly.
-
-    Arguments:
-        model: a :class:`~jaxpursuit.models.Model`.
-        engage: ``None``, ``"boundary"`` or ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``).
-
-    Returns:
-        ``("level", "EXPR=VALUE")`` or ``("boundary", None)``.
-    """
-    if engage is None:
-        return ("level", model.levels[0]) if model.levels else ("boundary", None)
-    if engage == "boundary":
-        return ("boundary", None)
-    if engage.startswith("level:"):
-        return ("level", engage[len("level:"):])
-    raise GridError(f"engage must be 'boundary' or 'level:EXPR=VALUE', got {engage!r} "
-                    "(e.g. --engage level:k=1, or leave it out for the model's first level)")
 
 
 def _first(mask, values, fill=jnp.nan):

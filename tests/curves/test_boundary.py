@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 import jaxpursuit as jp
-from jaxpursuit import curves
+from jaxpursuit import curves, reachable
 from jaxpursuit.cli import main
+from jaxpursuit.reachable import limits
 
 V_MAX = 124.02180604770
 A = np.geomspace(20.0, 2500.0, 11)
@@ -28,7 +29,7 @@ def eta_closed(a, w):
 
 @pytest.fixture(scope="module")
 def bnd():
-    return curves.boundary("paper3d", ("a", "omega"), range=(0.01, 3.0))
+    return reachable.boundary("paper3d", ("a", "omega"), range=(0.01, 3.0))
 
 
 def test_boundary_is_a_omega_equals_vmax(bnd):
@@ -119,45 +120,45 @@ def test_boundary_and_sensitivity_commands(tmp_path, capsys):
 
 def test_bad_input():
     with pytest.raises(ValueError, match="unknown parameter 'bogus'"):
-        curves.boundary("paper3d", ("a", "bogus"))
+        reachable.boundary("paper3d", ("a", "bogus"))
     with pytest.raises(ValueError, match="bounded parameter"):
-        curves.boundary("paper3d", ("eta", "omega"))
+        reachable.boundary("paper3d", ("eta", "omega"))
     assert main(["boundary", "--model", "paper3d", "--params", "a", "--out", "x.csv"]) == 2
 
 
 @pytest.mark.slow
 def test_real_aircraft_thrust_boundary_closed_form():
     """aero3d with the textbook (symmetric) polar: the sustained-turn thrust limit has the
-    closed form of ``aero.thrust_boundary`` (two roots in omega^2, merging at a_min); the
+    closed form of ``limits.thrust_boundary`` (two roots in omega^2, merging at a_min); the
     traced curve passes that turning point, and the stall limit starts to bind on it
-    where ``aero.stall_boundary`` crosses it."""
+    where ``limits.stall_boundary`` crosses it."""
     from jaxpursuit.models import aero
 
     at = {**aero.aircraft_values("textbook"), "a": 1000.0, "omega": 0.05}
-    c = curves.boundary("aero3d", ("a", "omega"), at=at, start=2.0, stop=0.0,
+    c = reachable.boundary("aero3d", ("a", "omega"), at=at, start=2.0, stop=0.0,
                         range=(0.005, 1.0))
     a, w = c.values["a"], c.values["omega"]
-    lo, hi = aero.thrust_boundary(a, set_name="textbook")
+    lo, hi = limits.thrust_boundary(a, set_name="textbook")
     err = np.minimum(np.abs(w / lo - 1), np.abs(w / hi - 1))
     assert np.nanmax(err) < 1e-8 and np.isfinite(err).sum() >= len(a) - 2
-    assert a.min() == pytest.approx(aero.a_min(set_name="textbook"), rel=1e-4)
+    assert a.min() == pytest.approx(limits.a_min(set_name="textbook"), rel=1e-4)
     kinds = {e["kind"]: e for e in c.events}
     # the largest sustained turn rate: the curve's turning point in omega
-    assert kinds["turning_point"]["omega"] == pytest.approx(aero.omega_max(set_name="textbook"),
+    assert kinds["turning_point"]["omega"] == pytest.approx(limits.omega_max(set_name="textbook"),
                                                             rel=1e-8)
     st = kinds["stall"]
-    assert st["omega"] == pytest.approx(float(aero.stall_boundary(st["a"], set_name="textbook")),
+    assert st["omega"] == pytest.approx(float(limits.stall_boundary(st["a"], set_name="textbook")),
                                         rel=1e-8)
 
 
 @pytest.mark.slow
 def test_real_aircraft_whole_boundary_thrust_and_stall():
     """F18-SA: the reachable set is bounded by the thrust limit and the stall limit (closed
-    form ``aero.stall_boundary``, independent of the polar); they meet at one corner."""
+    form ``limits.stall_boundary``, independent of the polar); they meet at one corner."""
     from jaxpursuit.models import aero
 
     at = {**aero.aircraft_values("F18-SA"), "a": 1000.0, "omega": 0.05}
-    segs = curves.reachable_boundary("aero3d", ("a", "omega"), at=at, start=2.0, stop=0.0,
+    segs = reachable.reachable_boundary("aero3d", ("a", "omega"), at=at, start=2.0, stop=0.0,
                                      range=(0.005, 1.0))
     by = {s.limit: s for s in segs}
     assert {"thrust", "stall"} <= set(by)
@@ -165,7 +166,7 @@ def test_real_aircraft_whole_boundary_thrust_and_stall():
     on = st.extra_columns["on_boundary"] == 1
     assert on.sum() > 20
     a, w = st.values["a"], st.values["omega"]
-    assert np.nanmax(np.abs(w / aero.stall_boundary(a, set_name="F18-SA") - 1)) < 1e-10
+    assert np.nanmax(np.abs(w / limits.stall_boundary(a, set_name="F18-SA") - 1)) < 1e-10
     assert np.all(st.values["eta"][on] <= 1 + 1e-9)
     corner = [e for e in by["thrust"].events if e["kind"] == "stall"][0]
     back = [e for e in st.events if e["kind"] == "eta=1.0"][0]

@@ -15,6 +15,7 @@ import jaxpursuit.models.aero as aero
 import jaxpursuit.models.guidance  # noqa: F401  (registers deviated, pronav)
 import jaxpursuit.models.heading  # noqa: F401  (registers turnlimited)
 from jaxpursuit.plot import aero as plot_aero
+from jaxpursuit.reachable import limits
 
 # docs/reference-values.md, "Steady engagement on the target's circle": eta_min of the steady
 # engagement at (1000 m, 0.1 rad/s)
@@ -57,7 +58,7 @@ def aero_sweeps():
 
 def closed_labels(set_name, a, w, available=1.0):
     """The binding limit from the closed forms: 0 none, 1 thrust, 2 stall, 3 structure."""
-    e = aero.steady_engagement(a, w, set_name=set_name)
+    e = limits.steady_engagement(a, w, set_name=set_name)
     p = aero.aircraft_values(set_name)
     return np.where(e["eta_min"] > available, 1,
                     np.where(e["CL_req"] > p["CLmax"], 2,

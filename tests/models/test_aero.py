@@ -13,6 +13,7 @@ import pytest
 import jaxpursuit as jp
 import jaxpursuit.models.aero as aero
 from jaxpursuit.plot import aero as plot_aero
+from jaxpursuit.reachable import limits
 
 from .conftest import ETA_1000, GRID_A, GRID_W, SETS, closed_labels
 
@@ -74,7 +75,7 @@ def test_paper_set_branch_is_paper3d(paper_set_branch, branch3d):
 def test_eta_min_at_the_oracle_points(oracle_points):
     for s in SETS:
         e = oracle_points[s]
-        ref = aero.steady_engagement(np.array([1000.0, 100.0]), np.array([0.1, 1.0]),
+        ref = limits.steady_engagement(np.array([1000.0, 100.0]), np.array([0.1, 1.0]),
                                      set_name=s)["eta_min"]
         np.testing.assert_allclose(e["eta_min"], ref, rtol=1e-11)
         assert e["eta_min"][0] == pytest.approx(ETA_1000[s], rel=1e-8)
@@ -114,31 +115,31 @@ def test_closed_forms_are_consistent():
     """The boundary formulas against the steady engagement they come from."""
     p = aero.aircraft_values("textbook")
     a = np.array([600.0, 1000.0, 3000.0])
-    lo, hi = aero.thrust_boundary(a)
+    lo, hi = limits.thrust_boundary(a)
     for w in (lo, hi):
-        np.testing.assert_allclose(aero.steady_engagement(a, w, set_name="textbook")["eta_min"],
+        np.testing.assert_allclose(limits.steady_engagement(a, w, set_name="textbook")["eta_min"],
                                    1.0, rtol=1e-12)
     # a_min is the double root, omega_max the top of the thrust boundary
-    am = aero.a_min()
-    lo2, hi2 = aero.thrust_boundary(np.array([am * (1 + 1e-9), am * (1 - 1e-6)]))
+    am = limits.a_min()
+    lo2, hi2 = limits.thrust_boundary(np.array([am * (1 + 1e-9), am * (1 - 1e-6)]))
     assert abs(hi2[0] / lo2[0] - 1) < 1e-3 and np.isnan(hi2[1])
     aa = np.geomspace(am * (1 + 1e-12), 20 * am, 200001)
-    assert np.nanmax(aero.thrust_boundary(aa)[1]) == pytest.approx(aero.omega_max(), rel=1e-9)
+    assert np.nanmax(limits.thrust_boundary(aa)[1]) == pytest.approx(limits.omega_max(), rel=1e-9)
     assert am == pytest.approx(586.3168976684544, rel=1e-12)
     # stall: C_L = C_Lmax on the curve, which exists for a > 2 (W/S)/(rho g C_Lmax)
-    ws = aero.stall_boundary(a, set_name="textbook")
-    np.testing.assert_allclose(aero.steady_engagement(a, ws, set_name="textbook")["CL_req"],
+    ws = limits.stall_boundary(a, set_name="textbook")
+    np.testing.assert_allclose(limits.steady_engagement(a, ws, set_name="textbook")["CL_req"],
                                p["CLmax"], rtol=1e-12)
-    a0 = aero.stall_a_min(set_name="textbook")
-    assert np.isnan(aero.stall_boundary(0.999 * a0, set_name="textbook"))
-    assert np.isfinite(aero.stall_boundary(1.001 * a0, set_name="textbook"))
+    a0 = limits.stall_a_min(set_name="textbook")
+    assert np.isnan(limits.stall_boundary(0.999 * a0, set_name="textbook"))
+    assert np.isfinite(limits.stall_boundary(1.001 * a0, set_name="textbook"))
     # structure: n = n_max on the curve, far above the thrust limit at Table 1's thrust
-    wn = aero.structure_boundary(a)
-    np.testing.assert_allclose(aero.steady_engagement(a, wn)["n_req"], 7.5, rtol=1e-12)
+    wn = limits.structure_boundary(a)
+    np.testing.assert_allclose(limits.steady_engagement(a, wn)["n_req"], 7.5, rtol=1e-12)
     assert np.all(wn > hi)
     # the symmetric-polar closed forms refuse a cambered polar or a thrust lapse
     with pytest.raises(ValueError, match="symmetric"):
-        aero.thrust_boundary(a, set_name="F18-SA")
+        limits.thrust_boundary(a, set_name="F18-SA")
 
 
 def test_sweep_eta_min_and_binding_labels(aero_sweeps):
@@ -148,7 +149,7 @@ def test_sweep_eta_min_and_binding_labels(aero_sweeps):
     for s in SETS:
         ds = aero_sweeps[s]
         em = ds["eta_min"].values
-        ref = aero.steady_engagement(A, W, set_name=s)["eta_min"]
+        ref = limits.steady_engagement(A, W, set_name=s)["eta_min"]
         has = np.isfinite(em)
         assert has.sum() >= 20
         assert np.max(np.abs(em[has] / ref[has] - 1)) < 1e-8
@@ -162,9 +163,9 @@ def test_sweep_eta_min_and_binding_labels(aero_sweeps):
     # a_min and omega_max (symmetric polar) to grid resolution
     thrust_ok = aero_sweeps["textbook"]["eta_min"].values <= 1.0
     cols = np.nonzero(thrust_ok.any(axis=1))[0]
-    assert GRID_A[cols[0] - 1] < aero.a_min() <= GRID_A[cols[0]]
+    assert GRID_A[cols[0] - 1] < limits.a_min() <= GRID_A[cols[0]]
     rows = np.nonzero(thrust_ok.any(axis=0))[0]
-    assert GRID_W[rows[-1]] <= aero.omega_max() < GRID_W[rows[-1] + 1]
+    assert GRID_W[rows[-1]] <= limits.omega_max() < GRID_W[rows[-1] + 1]
 
 
 def test_refined_boundaries_along_grid_lines(aero_sweeps):
@@ -191,11 +192,11 @@ def test_refined_boundaries_along_grid_lines(aero_sweeps):
     a = GRID_A[lines]
     t = kind == "thrust"
     w_t = plot_aero.refine_boundary(a[t], lo[t], hi[t], "textbook", "thrust")
-    r_lo, r_hi = aero.thrust_boundary(a[t])
+    r_lo, r_hi = limits.thrust_boundary(a[t])
     ref = np.where(np.abs(w_t - r_lo) < np.abs(w_t - r_hi), r_lo, r_hi)
     np.testing.assert_allclose(w_t, ref, rtol=1e-8)
     w_s = plot_aero.refine_boundary(a[~t], lo[~t], hi[~t], "textbook", "stall")
-    np.testing.assert_allclose(w_s, aero.stall_boundary(a[~t], set_name="textbook"), rtol=1e-8)
+    np.testing.assert_allclose(w_s, limits.stall_boundary(a[~t], set_name="textbook"), rtol=1e-8)
 
 
 def test_drag_opposes_motion_and_fig7_stability():
@@ -249,7 +250,7 @@ def test_desingularized_field_and_thrust_lapse():
     for over in ({}, lapse):
         p = M.parameters({"a": 800.0, "omega": 0.12, **over})
         c = M.derived_values(p)
-        ref = aero.steady_engagement(800.0, 0.12, aero.aircraft_values("F18-SA", **over))
+        ref = limits.steady_engagement(800.0, 0.12, aero.aircraft_values("F18-SA", **over))
         assert float(c["eta_min"]) == pytest.approx(float(ref["eta_min"]), rel=1e-11)
         p["eta"] = c["eta_min"]
         x_eng = jnp.array([0.0, math.pi / 2, 1.0])
@@ -261,6 +262,6 @@ def test_desingularized_field_and_thrust_lapse():
         assert np.max(np.abs(np.asarray(M.f_regular(x, p)))) < 1e-12
     M_ = 800 * 0.12 / 340.29
     tau = 1 - 0.3 * M_ + 0.2 * M_**2
-    base = aero.steady_engagement(800.0, 0.12)["eta_min"]
-    lap = aero.steady_engagement(800.0, 0.12, aero.aircraft_values("F18-SA", **lapse))
+    base = limits.steady_engagement(800.0, 0.12)["eta_min"]
+    lap = limits.steady_engagement(800.0, 0.12, aero.aircraft_values("F18-SA", **lapse))
     assert float(lap["eta_min"]) == pytest.approx(float(base) / tau, rel=1e-13)

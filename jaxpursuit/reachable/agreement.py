@@ -91,7 +91,7 @@ def boundary_for_sweep(ds, model, x="a", y="omega", engage=None, all_limits=None
     import json
 
     from ..models import get_model
-    from ._curve import boundary, reachable_boundary
+    from .boundary import boundary, reachable_boundary
 
     model = get_model(model)
     param = ds.attrs.get("continuation_parameter", "eta")
