@@ -127,8 +127,13 @@ _ABSENT = object()
 def differences(old: dict, new: dict) -> list[str]:
     """``"key: old -> new"`` for every entry (nested keys dotted) where two metas differ."""
     a, b = _flat(old), _flat(new)
+
+    def same(k):  # equal values, or the same JSON text (NaN is NaN)
+        return k in a and k in b and (a[k] == b[k] or json.dumps(a[k], sort_keys=True)
+                                      == json.dumps(b[k], sort_keys=True))
+
     return [f"{k}: {_short(a.get(k, _ABSENT))} -> {_short(b.get(k, _ABSENT))}"
-            for k in sorted(set(a) | set(b)) if a.get(k, _ABSENT) != b.get(k, _ABSENT)]
+            for k in sorted(set(a) | set(b)) if not same(k)]
 
 
 # -- the lock -----------------------------------------------------------------------------
@@ -157,9 +162,15 @@ def _owner() -> dict:
 
 
 def _lock_state(owner: dict | None, path: pathlib.Path) -> str:
-    """``"live"`` (its process runs), ``"stale"`` (gone) or ``"unknown"`` (another host)."""
+    """``"live"`` (its process runs), ``"stale"`` (gone) or ``"unknown"`` (another host).
+    An unreadable lock is stale once it is older than a few seconds (a writer that has just
+    created it on a file system without hard links may not have written it yet)."""
     if owner is None:
-        return "stale"
+        try:
+            age = time.time() - (path / LOCK).stat().st_mtime
+        except OSError:
+            return "stale"
+        return "live" if age < 10.0 else "stale"
     if owner.get("host") != socket.gethostname():
         return "unknown"
     boot = _boot_id()

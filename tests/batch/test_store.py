@@ -192,6 +192,10 @@ def test_a_different_computation_is_refused_with_what_changed(tmp_path):
         resumed(store, {"kind": "t", "grid": "abc", "settings": {"ds": 0.1}})
     with pytest.raises(StoreError, match=r"grid: \"abc\" -> \"abd\""):
         resumed(store, {"kind": "t", "grid": "abd", "settings": {"ds": 0.05}})
+    # equal values compare equal however they are spelled (NaN is NaN, 1 is 1.0)
+    nan = tmp_path / "nan.chunks"
+    partial(nan, 2, {"start": float("nan"), "fixed": {"a": 1}})
+    equal(resumed(nan, {"start": float("nan"), "fixed": {"a": 1.0}})[0], REF)
     # a store of another software version (a recorded key) is refused too
     m = json.loads((store / "meta.json").read_text())
     m["store"]["jax"] = "0.0.1"
