@@ -95,12 +95,12 @@ def _versions() -> dict:
     import jax
     import jaxlib
 
-    import jaxpursuit
+    from .._version import __version__
 
     # the platform and device kind too: the same program may round differently on another
     # kind of device, and a resume must give the bits of the run it continues
     dev = jax.local_devices()[0]
-    return {"format": FORMAT, "jaxpursuit": getattr(jaxpursuit, "__version__", "unknown"),
+    return {"format": FORMAT, "jaxpursuit": __version__,
             "jax": jax.__version__, "jaxlib": jaxlib.__version__,
             "platform": dev.platform, "device_kind": dev.device_kind}
 
