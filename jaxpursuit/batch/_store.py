@@ -78,7 +78,7 @@ class CorruptChunk(StoreError):
 def _digest(data: dict) -> str:
     """SHA-256 of a chunk's arrays: names, dtypes, shapes and bytes, in name order."""
     h = hashlib.sha256()
-    for k in sorted(data):
+    for k in sorted(data, key=str):
         a = np.ascontiguousarray(data[k])
         h.update(f"{k}\0{a.dtype.str}\0{a.shape}\0".encode())
         h.update(a.tobytes())
@@ -86,9 +86,18 @@ def _digest(data: dict) -> str:
 
 
 def describe(obj) -> str:
-    """``repr(obj)`` without memory addresses: the same text in every process, for a
-    setting (a solver, a stop condition) that belongs in a store's ``meta``."""
-    return re.sub(r" at 0x[0-9a-fA-F]+", "", repr(obj))
+    """A setting (a solver, stop conditions, parameter schedules) as text for a store's
+    ``meta``: ``repr(obj)`` without memory addresses (the same in every process) and, when
+    it holds arrays, a hash of their values (a module's ``repr`` shows only their shapes).
+    """
+    import jax
+
+    text = re.sub(r" at 0x[0-9a-fA-F]+", "", repr(obj))
+    leaves = [np.asarray(v) for v in jax.tree_util.tree_leaves(obj)
+              if isinstance(v, (np.ndarray, np.generic, jax.Array, float, int))]
+    if not leaves:
+        return text
+    return f"{text} values {_digest(dict(enumerate(leaves)))[:16]}"
 
 
 def _versions() -> dict:
@@ -118,7 +127,7 @@ def _flat(d, prefix=""):
 
 def _short(v) -> str:
     s = "(absent)" if v is _ABSENT else json.dumps(v, sort_keys=True)
-    return s if len(s) <= 48 else s[:45] + "..."
+    return s if len(s) <= 72 else s[:40] + "..." + s[-29:]  # the end: where hashes are
 
 
 _ABSENT = object()

@@ -141,7 +141,8 @@ def capture_time_map(
             "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk, "max_steps": max_steps}
         # a resume must match the model and the integration settings too
         meta.update(model_fingerprint=model.fingerprint(), solver=describe(solver),
-                    conditions=[describe(c) for c in conditions])
+                    conditions=[describe(c) for c in conditions],
+                    schedules=describe(schedules))
         store = ChunkStore(f"{out}.chunks", meta, resume)
 
     def report(i, n, done, total_, seconds):

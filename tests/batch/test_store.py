@@ -440,3 +440,35 @@ def test_sweep_of_an_edited_model_is_refused(toy_file, tmp_path, capsys, monkeyp
     assert "changed since its chunks were written: stop: 4.0 -> 5.0. " in \
         capsys.readouterr().err
     assert chunks(store) == kept
+
+
+def test_capture_map_identity_holds_the_schedule_values(tmp_path, monkeypatch):
+    """A capture map resumed with another throttle schedule (same shapes, other values) or
+    another solver is refused, naming it (the chunks here come from a stand-in of the
+    ensemble kernel: a refusal comes before any compilation)."""
+    import jaxpursuit.simulate._capture_map as cm
+    from jaxpursuit.simulate import step
+
+    real = cm.run_chunked
+
+    def first_chunk(fn, inputs, chunk, store=None, **kw):
+        def stop(i, *a):
+            raise Stop
+
+        n = len(next(iter(inputs.values())))
+        return real(lambda v: {"t": np.zeros(len(v["phi"]))}, inputs, chunk, store=store,
+                    progress=stop, jit=False) if n else None
+
+    kw = dict(model="paper2d", grid={"phi": [0.0, 0.5, 1.0]}, x0={"r": 1.0}, r_capture=1e-9,
+              t1=20.0, chunk_size=2, out=str(tmp_path / "cap.nc"))
+    monkeypatch.setattr(cm, "run_chunked", first_chunk)
+    with pytest.raises(Stop):
+        cm.capture_time_map(**kw, schedules={"k": step(1.0, 1.5, before=2.0)})
+    monkeypatch.setattr(cm, "run_chunked", real)
+    with pytest.raises(StoreError, match=r"changed since its chunks were written: "
+                       r"schedules: \"{'k': Schedule.*values [0-9a-f]{16}\" -> \"{'k': Schedule.*"
+                       r"values [0-9a-f]{16}\""):
+        cm.capture_time_map(**kw, schedules={"k": step(1.0, 1.25, before=2.0)}, resume=True)
+    with pytest.raises(StoreError, match=r"solver: \"None\" -> \"'dopri8'\""):
+        cm.capture_time_map(**kw, schedules={"k": step(1.0, 1.5, before=2.0)}, resume=True,
+                            solver="dopri8")
