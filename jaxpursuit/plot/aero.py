@@ -10,8 +10,8 @@ This module drives the engines; its own arithmetic is only the bisection of
   (one compiled batch, reused by every call) and :func:`refine_boundary` bisects a limit
   along a grid line with it;
 - :func:`reachable_set_figure` draws them: ``eta_min`` on log axes, the thrust, stall and
-  structural boundaries of :func:`jaxpursuit.models.limits.boundary_curves`, the points where
-  a constraint binds hatched, and the paper's test point ``(100 m, 1 rad/s)``;
+  structural boundaries of :func:`jaxpursuit.reachable.limits.boundary_curves`, the points where
+  a constraint binds filled and hatched, and the paper's test point ``(100 m, 1 rad/s)``;
 - :func:`reproduce_reachable_set` does both and writes the datasets and the figure.
 """
 
@@ -25,10 +25,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
 
 from ..models import aero  # noqa: E402
 from ..reachable import limits  # noqa: E402
+from . import style  # noqa: E402
 from .maps import reachable_heatmap  # noqa: E402
 
 __all__ = ["reachable_sets", "engagement", "refine_boundary", "reachable_set_figure",
@@ -41,8 +41,9 @@ PAPER_POINT = (100.0, 1.0)
 #: crossings, Hopf and fold points on the back side of the drag curve, and the engagement.
 SWEEP_SETTINGS = dict(max_steps=192, max_events=16, ds_max=0.2)
 
-_STYLES = {"thrust": ("tab:orange", "--"), "stall": ("tab:cyan", "-."),
-           "structure": ("tab:pink", ":")}
+_STYLES = {"thrust": (style.COLORS["black"], (0, (4, 2))),
+           "stall": (style.COLORS["blue"], "-."),
+           "structure": (style.COLORS["vermillion"], (0, (1, 1.5)))}
 
 
 def _throttle_range(set_name: str, available: float):
@@ -238,34 +239,24 @@ def refine_boundary(a, lo, hi, set_name: str = "textbook", limit: str = "thrust"
     return np.where(ok, np.sqrt(lo * hi), np.nan)
 
 
-def _binding_overlay(ax, ds, x, y):
-    """Hatch the points where thrust suffices but stall or structure binds."""
-    b = ds["binding"].transpose(y, x).values
-    X, Y = ds[x].values, ds[y].values
-    flags = ds["binding"].attrs.get("flag_meanings", "").split()
-    handles = []
-    for code, hatch, color in ((2, "////", "tab:cyan"), (3, "\\\\\\\\", "tab:pink")):
-        mask = b == code
-        if not mask.any():
-            continue
-        ax.contourf(X, Y, mask.astype(float), levels=[0.5, 1.5], colors="none",
-                    hatches=[hatch])
-        label = flags[code + 1] if code + 1 < len(flags) else f"binding {code}"
-        handles.append(Patch(facecolor="none", edgecolor=color, hatch=hatch,
-                             label=f"{label}-limited (thrust suffices)"))
-    return handles
+def _curve_label(lab: str) -> str:
+    """A boundary label of :func:`jaxpursuit.reachable.limits.boundary_curves` with symbols."""
+    return (lab.replace("eta_min", style.symbol("eta_min"))
+            .replace("C_Lmax", "C$_\\mathregular{L,max}$").replace("C_L", style.symbol("C_L")))
 
 
+@style.styled
 def reachable_set_figure(datasets: dict, path=None, available: float = 1.0,
                          point=PAPER_POINT, n_curve: int = 400, title=None):
     """Panels of ``eta_min`` over ``(a, omega)`` (log axes), one per parameter set, with the
     closed-form thrust, stall and structural boundaries (``curves=`` of
-    :func:`jaxpursuit.plot.maps.reachable_heatmap`), the constraint-bound points hatched,
-    and the paper's test point marked with its closed-form requirements.
+    :func:`jaxpursuit.plot.maps.reachable_heatmap`), the constraint-bound points filled and
+    hatched, and the paper's test point marked with its closed-form requirements; one
+    legend under the panels.
 
     Arguments:
         datasets: set name -> dataset of :func:`reachable_sets`.
-        path: write a PNG there.
+        path: write the figure there (``.png``, ``.pdf``, ``.svg`` by suffix).
         available: the throttle limit drawn.
         point: the ``(a, omega)`` point to mark (default the paper's ``(100 m, 1 rad/s)``).
         n_curve: points per boundary curve.
@@ -275,48 +266,58 @@ def reachable_set_figure(datasets: dict, path=None, available: float = 1.0,
         the matplotlib figure.
     """
     names = list(datasets)
-    fig, axes = plt.subplots(1, len(names), figsize=(6.2 * len(names), 5.0), squeeze=False)
+    w = style.TWO_COLUMN if len(names) > 1 else style.ONE_COLUMN
+    fig, axes = plt.subplots(1, len(names), figsize=(w, 2.75), squeeze=False)
+    handles = {}
     for ax, name in zip(axes[0], names):
         ds = datasets[name]
-        # a point where a constraint binds is not engageable: shown grey, hatched below
-        masked = ds.copy(deep=True)
-        bound = (masked["binding"].values >= 2)
-        masked["eta_min"].values[bound] = np.maximum(2.0 * available,
-                                                     masked["eta_min"].values[bound])
         A = np.geomspace(float(ds["a"].min()), float(ds["a"].max()), n_curve)
         curves = []
         for xs, ys, lab in limits.boundary_curves(A, name, available=available):
             ys = np.where(np.asarray(ys) > 0, ys, np.nan)
             if np.isfinite(ys).any():
-                curves.append((xs, ys, lab))
-        reachable_heatmap(masked, None, x="a", y="omega", available=available,
-                          curves=curves, ax=ax, title=f"aero3d, {name}")
-        # distinct styles per kind of limit, then one legend with the hatches
+                curves.append((xs, ys, _curve_label(lab)))
+        reachable_heatmap(ds, None, x="a", y="omega", available=available,
+                          curves=curves, ax=ax, title=f"{name} drag", products=False)
+        # distinct styles per kind of limit
         lines = ax.get_lines()[-len(curves):] if curves else []
         for ln, (_, _, lab) in zip(lines, curves):
-            color, ls = _STYLES.get(lab.split()[0], ("tab:orange", "--"))
+            color, ls = _STYLES.get(lab.split()[0], (style.COLORS["black"], "--"))
             ln.set_color(color)
             ln.set_linestyle(ls)
-        labels = {lab for _, _, lab in curves}
-        handles = [h for h in ax.get_legend().legend_handles if h.get_label() not in labels]
-        handles += lines + _binding_overlay(ax, ds, "a", "omega")
+        leg = ax.get_legend()
+        restyled = {ln.get_label(): ln for ln in lines}
+        for h in leg.legend_handles:
+            lab = h.get_label()
+            key = "thrust" if lab.startswith("thrust") else lab.split(";")[0]
+            text = (f"thrust limit ({style.symbol('eta_min')} = {available:g})"
+                    if key == "thrust" else
+                    key + ("; grid points circled" if ";" in lab else ""))
+            if key not in handles:
+                h = restyled.get(lab, h)
+                handles[key] = (h, text)
+        leg.remove()
         if point is not None:
             req = limits.steady_engagement(point[0], point[1], set_name=name)
-            (mk,) = ax.plot([point[0]], [point[1]], marker="*", ms=13, color="w",
-                            mec="k", ls="none",
-                            label=f"paper's point: eta_min {float(req['eta_min']):.3g}, "
-                            f"n {float(req['n_req']):.3g}, C_L {float(req['CL_req']):.3g}")
-            handles.append(mk)
-        leg = ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
-        leg.get_frame().set_facecolor("0.35")
-        for t in leg.get_texts():
-            t.set_color("w")
+            (mk,) = ax.plot([point[0]], [point[1]], marker="*", ms=9, color="w",
+                            mec="k", mew=0.6, ls="none", zorder=6,
+                            label=f"the paper's point a = {point[0]:g} m, "
+                                  f"\u03c9 = {point[1]:g} rad/s")
+            handles.setdefault("point", (mk, mk.get_label()))
+            ax.annotate(f"\u2606 needs {style.symbol('eta_min')} = "
+                        f"{float(req['eta_min']):.3g},\nn = {float(req['n_req']):.3g}, "
+                        f"{style.symbol('C_L')} = {float(req['CL_req']):.3g}",
+                        (0.97, 0.97), xycoords="axes fraction", ha="right", va="top",
+                        fontsize=6.5, zorder=6)
+        if ax is not axes[0][0]:
+            ax.set_ylabel("")
     fig.suptitle(title or "Reachable engagement set of the Table 1 aircraft: "
-                 f"eta_min <= {available:g} within stall and structure")
-    fig.tight_layout()
+                 f"{style.symbol('eta_min')} \u2264 {available:g} within stall and structure")
+    fig.tight_layout(w_pad=0.6)
+    style.legend_below(fig, [h for h, _ in handles.values()],
+                       [t for _, t in handles.values()], ncol=2)
     if path:
-        fig.savefig(path, dpi=130)
-        plt.close(fig)
+        style.save(fig, path)
     return fig
 
 
