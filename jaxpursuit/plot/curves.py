@@ -8,20 +8,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import style  # noqa: E402
+
 __all__ = ["curve_plot"]
 
-_MARK = {"cusp": ("v", "tab:red"), "bogdanov_takens": ("s", "tab:purple"),
-         "zero_hopf": ("D", "tab:brown"), "generalized_hopf": ("^", "tab:green"),
+_C = style.COLORS
+_MARK = {"cusp": ("v", _C["vermillion"]), "bogdanov_takens": ("s", _C["purple"]),
+         "zero_hopf": ("D", _C["orange"]), "generalized_hopf": ("^", _C["green"]),
          "turning_point": ("o", "0.4"), "branch_point": ("x", "k")}
 
 
+@style.styled
 def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
     """Curves (:class:`jaxpursuit.curves.Curve`) in their parameter plane, codimension-two
     points and limit changes marked.
 
     Arguments:
         curves: a curve or a list of curves in the same plane.
-        path: write a PNG there.
+        path: write the figure there (``.png``, ``.pdf``, ``.svg`` by suffix).
         log: log axes (default: where every value is positive and spans a decade).
         title: the title.
         ax: draw into these axes.
@@ -33,7 +37,7 @@ def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
     curves = curves if isinstance(curves, (list, tuple)) else [curves]
     p1, p2 = curves[0].params
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.0, 4.6))
+        fig, ax = plt.subplots(figsize=(style.ONE_COLUMN, 2.8))
     else:
         fig = ax.figure
     seen = set()
@@ -41,18 +45,18 @@ def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
         lab = c.event + (f" ({c.limit})" if c.limit else "")
         on = c.extra_columns.get("on_boundary")
         if on is None:
-            ax.plot(c.values[p1], c.values[p2], "-", lw=1.6, label=lab)
+            ax.plot(c.values[p1], c.values[p2], "-", lw=1.3, label=lab)
         else:  # a segment of the reachable set's boundary: solid where it bounds the set
-            (ln,) = ax.plot(c.values[p1], np.where(on == 1, c.values[p2], np.nan), "-", lw=2.0,
+            (ln,) = ax.plot(c.values[p1], np.where(on == 1, c.values[p2], np.nan), "-", lw=1.5,
                             label=c.limit)
             ax.plot(c.values[p1], np.where(on == 1, np.nan, c.values[p2]), ":", lw=1.0,
                     color=ln.get_color())
         for e in c.events:
-            m, col = _MARK.get(e["kind"], ("*", "tab:orange"))
+            m, col = _MARK.get(e["kind"], ("*", _C["sky"]))
             name = (e["kind"].replace("_", " ") if e["kind"] in _MARK
                     else "limit changes (corner)")
-            ax.plot(e[p1], e[p2], m, color=col, ms=8, mfc="none" if m != "x" else None,
-                    mew=1.6, label=None if name in seen else name)
+            ax.plot(e[p1], e[p2], m, color=col, ms=6, mfc="none" if m != "x" else None,
+                    mew=1.2, label=None if name in seen else name)
             seen.add(name)
     for name, setter in ((p1, ax.set_xscale), (p2, ax.set_yscale)):
         v = np.concatenate([c.values[name] for c in curves])
@@ -60,13 +64,14 @@ def curve_plot(curves, path=None, log=None, title=None, ax=None, units=None):
         if lg:
             setter("log")
     u = units or {}
-    ax.set_xlabel(f"{p1}" + (f" [{u[p1]}]" if p1 in u else ""))
-    ax.set_ylabel(f"{p2}" + (f" [{u[p2]}]" if p2 in u else ""))
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(title or f"{curves[0].model}: two-parameter curves")
+    ax.set_xlabel(style.label(p1, u.get(p1)))
+    ax.set_ylabel(style.label(p2, u.get(p2)))
+    ax.grid(True, which="both")
+    ax.set_title(style.wrap(title or f"{curves[0].model}: two-parameter curves", fig,
+                            style.RC["axes.titlesize"]))
     fig.tight_layout()
+    h, lab = ax.get_legend_handles_labels()
+    style.legend_below(fig, h, lab, ncol=2, ax=ax)
     if path:
-        fig.savefig(path, dpi=130)
-        plt.close(fig)
+        style.save(fig, path)
     return fig

@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["history_plot", "capture_map_plot"]
+from . import style
 
-_GREEK = {"phi": "\u03c6", "psi": "\u03c8", "eta": "\u03b7", "omega": "\u03c9"}
+__all__ = ["history_plot", "capture_map_plot"]
 
 
 def _label(name: str) -> str:
-    for k, v in _GREEK.items():
-        name = name.replace(k, v)
-    return name
+    return style.symbol(name)
 
 
 def _figure(nrows, ncols, size):
@@ -26,14 +24,15 @@ def _figure(nrows, ncols, size):
     return plt.subplots(nrows, ncols, figsize=size, sharex=True, squeeze=False)
 
 
-def history_plot(history, path=None, title: str | None = None, dpi: int = 150):
+@style.styled
+def history_plot(history, path=None, title: str | None = None, dpi: int = style.DPI):
     """Panels of a :class:`~jaxpursuit.simulate.History` against time: each scheduled
     parameter (the throttle step), each state, and the rate of the last state (``dV/dt``,
     the pursuer's acceleration). The stop time of an event is marked.
 
     Arguments:
         history: the history.
-        path: write the figure there when given.
+        path: write the figure there when given (``.png``, ``.pdf``, ``.svg`` by suffix).
         title: the figure title (default: model and status).
         dpi: resolution of the written file.
 
@@ -46,40 +45,42 @@ def history_plot(history, path=None, title: str | None = None, dpi: int = 150):
     n = len(names)
     ncols = 2 if n > 3 else 1
     nrows = -(-n // ncols)
-    fig, axes = _figure(nrows, ncols, (6.0 * ncols, 2.1 * nrows + 0.6))
+    width = style.TWO_COLUMN if ncols == 2 else style.ONE_COLUMN
+    fig, axes = _figure(nrows, ncols, (width, 1.45 * nrows + 0.7))
     t = cols[tname]
     units = dict(zip(history.states, history.units))
     for i, name in enumerate(names):
         ax = axes[i // ncols][i % ncols]
-        ax.plot(t, cols[name], lw=1.2, color="tab:blue" if name in history.states else "tab:red")
-        unit = units.get(name, "")
-        ax.set_ylabel(_label(name) + (f" [{unit}]" if unit and unit != "-" else ""))
-        ax.grid(True, lw=0.3, alpha=0.6)
+        ax.plot(t, cols[name], lw=1.2, color=style.COLORS["blue"] if name in history.states
+                else style.COLORS["vermillion"])
+        ax.set_ylabel(style.label(name, units.get(name, "")))
+        ax.grid(True)
         if np.isfinite(history.event_t):
             ax.axvline(history.event_t, color="k", ls="--", lw=0.8)
     for j in range(n, nrows * ncols):
         axes[j // ncols][j % ncols].set_visible(False)
     unit_t = "s" if tname == "t" else "-"
     for ax in axes[-1]:
-        ax.set_xlabel(f"{_label(tname)} [{unit_t}]")
+        ax.set_xlabel(style.label(tname, unit_t))
     if nrows * ncols > n and ncols == 2:
         axes[-2][1].tick_params(labelbottom=True)
-        axes[-2][1].set_xlabel(f"{_label(tname)} [{unit_t}]")
+        axes[-2][1].set_xlabel(style.label(tname, unit_t))
     if title is None:
         ev = history.status_name
         if np.isfinite(history.event_t):
             ev += f" at {_label(tname)} = {history.event_t:.6g}"
         title = f"{history.model_name}: {ev}"
-    fig.suptitle(title)
+    fig.suptitle(style.wrap(title, fig))
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        style.save(fig, path, dpi=dpi, close=False)
     return fig
 
 
+@style.styled
 def capture_map_plot(ds, x: str | None = None, y: str | None = None, var: str = "capture_time",
                      path=None, ax=None, sel: dict | None = None, log: bool = False,
-                     dpi: int = 150):
+                     dpi: int = style.DPI):
     """A heatmap of a capture-time map (:func:`~jaxpursuit.simulate.capture_time_map`).
 
     Arguments:
@@ -87,7 +88,7 @@ def capture_map_plot(ds, x: str | None = None, y: str | None = None, var: str = 
         x, y: the axes to plot (default: the first dimension, and the next one not in
             ``sel``); with no ``y`` left the map is drawn as a curve over ``x``.
         var: the variable (``capture_time``, ``num_steps``, ``status`` ...).
-        path: write the figure there when given.
+        path: write the figure there when given (``.png``, ``.pdf``, ``.svg`` by suffix).
         ax: draw into these axes (default: a new figure).
         sel: values of the other dimensions (nearest grid point is taken).
         log: logarithmic colour scale.
@@ -112,7 +113,7 @@ def capture_map_plot(ds, x: str | None = None, y: str | None = None, var: str = 
     if rest:
         da = da.sel({d: sel[d] for d in rest}, method="nearest")
     if ax is None:
-        fig, axs = _figure(1, 1, (6.4, 4.8))
+        fig, axs = _figure(1, 1, (style.ONE_COLUMN, 2.8))
         ax = axs[0][0]
     else:
         fig = ax.figure
@@ -140,5 +141,5 @@ def capture_map_plot(ds, x: str | None = None, y: str | None = None, var: str = 
     fixed = ", ".join(f"{_label(d)} = {float(da[d]):g}" for d in rest)
     ax.set_title(f"{ds.attrs.get('model', '')} {var}" + (f" ({fixed})" if fixed else ""))
     if path is not None:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        style.save(fig, path, dpi=dpi, close=False)
     return fig
