@@ -17,15 +17,14 @@ from __future__ import annotations
 
 import hashlib
 import math
-import sys
 import time
 from collections.abc import Callable, Mapping
 
 import jax
 import numpy as np
 
+from .._progress import Progress
 from . import _distributed as _dist
-from . import _store as _store_mod
 from ._distributed import IncompleteRun, init_from_env, is_main_process
 from ._store import (
     ChunkStore,
@@ -222,7 +221,7 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
         raise
     finally:
         if store is not None:
-            _store_mod._ACTIVE.discard(str(store.path))
+            store.end_run()
 
 
 def _open_store(store: ChunkStore, n_chunks: int, N: int, c: int, nproc: int,
@@ -256,6 +255,8 @@ def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, part
     tag = label if nproc == 1 else f"{label} p{rank}/{nproc}"
     jfn = jax.jit(fn) if jit else fn
     t0 = time.perf_counter()
+    # the first group includes the compilation: rates are measured after it
+    bar = Progress(tag, N, enabled=bool(progress) and not callable(progress))
     g = done = 0
     while (ids := claim()) is not None:
         real = [i for i in ids if i < n_chunks]
@@ -286,14 +287,11 @@ def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, part
         if callable(progress):
             progress(g, n_groups, done, N, el)
         elif progress:
-            rate = done / el if el > 0 else float("inf")
             taken = min((ids[-1] + 1) * c, N)  # all lanes up to this group are taken
-            eta = (N - taken) / (rate * nproc) if rate > 0 else 0.0
-            where = (f"{done}/{N} points" if nproc == 1 else
-                     f"{done} points here, {taken}/{N} taken")
-            print(f"[{tag}] chunk {g + 1}/{n_groups}: {where}, {el:.1f} s "
-                  f"({rate:.0f} points/s), ETA {eta:.0f} s", file=sys.stderr, flush=True)
+            bar.update(done, f"chunk {g + 1}/{n_groups}"
+                       + ("" if nproc == 1 else f", {taken}/{N} taken by all processes"))
         g += 1
+    bar.close()
     if nproc > 1:
         try:
             _dist.barrier(_dist.next_key("done"))

@@ -1,0 +1,31 @@
+"""Progress reports: the first part carries the compilation, rates are measured after it."""
+
+import io
+import time
+
+from jaxpursuit._progress import Progress
+
+
+def test_progress_lines_exclude_the_compilation_from_the_rate():
+    out = io.StringIO()  # not a terminal: one line per update
+    p = Progress("sweep paper3d", 300, stream=out)
+    time.sleep(0.2)  # the "compilation" in the first part
+    p.update(100)
+    time.sleep(0.1)
+    p.update(200)
+    p.close()
+    lines = out.getvalue().splitlines()
+    assert lines[0] == "[sweep paper3d] 300 points: compiling (cached on disk for the next run)"
+    assert "first part with compilation" in lines[1] and "100/300 points" in lines[1]
+    rate = float(lines[2].split("(")[1].split()[0])
+    # 100 points in ~0.1 s after the first part: about 1000 points/s, not 200/0.3 s
+    assert 400 < rate < 1100
+    assert lines[3].startswith("[sweep paper3d] done: 300 points in ")
+
+
+def test_progress_disabled_prints_nothing():
+    out = io.StringIO()
+    p = Progress("x", 10, enabled=False, stream=out)
+    p.update(5)
+    p.close()
+    assert out.getvalue() == ""
