@@ -48,6 +48,10 @@ _CHUNK = re.compile(r"chunk_(\d{6,})\.npz$")
 _ACTIVE: set[str] = set()
 
 
+def _key(path) -> str:
+    return os.path.abspath(os.fspath(path))
+
+
 class GridError(ValueError):
     """A bad grid: an empty axis, a non-positive value on a log axis, an unknown name."""
 
@@ -190,7 +194,7 @@ def _lock_state(owner: dict | None, path: pathlib.Path) -> str:
     except (KeyError, TypeError, ValueError):
         return "stale"
     if pid == os.getpid() and owner.get("started") == _proc_start(pid):
-        return "live" if str(path) in _ACTIVE else "stale"
+        return "live" if _key(path) in _ACTIVE else "stale"
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -409,9 +413,14 @@ class ChunkStore:
         finally:
             pathlib.Path(tmp).unlink(missing_ok=True)
 
+    def end_run(self) -> None:
+        """The run that opened the store has returned (or failed): from now on a lock of
+        this process on it is one that an earlier call left, not a live writer."""
+        _ACTIVE.discard(_key(self.path))
+
     def release(self) -> None:
         """Give the lock back (when this process holds it)."""
-        _ACTIVE.discard(str(self.path))
+        self.end_run()
         if not self._locked:
             return
         self._locked = False
@@ -442,7 +451,7 @@ class ChunkStore:
                 except OSError:
                     pass
             raise
-        _ACTIVE.add(str(self.path))
+        _ACTIVE.add(_key(self.path))
         try:
             self._check(lock=False)
             files = self._chunk_files()
@@ -569,7 +578,7 @@ class ChunkStore:
 
     def remove(self) -> None:
         """Delete the directory (the result is written): chunks, metadata and lock."""
-        _ACTIVE.discard(str(self.path))
+        self.end_run()
         self._locked = False
         for f in self.path.iterdir():
             f.unlink()

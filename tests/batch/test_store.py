@@ -253,9 +253,11 @@ def test_stale_and_foreign_locks(tmp_path, capsys):
     equal(resumed(store)[0], REF)
 
 
-def test_lock_of_this_process(tmp_path):
-    """A run in this process still holds the store: a second one is refused; after a
-    failed run the lock is given back and a resume goes on."""
+def test_lock_of_this_process(tmp_path, monkeypatch):
+    """A run in this process still holds the store (opened by a relative path, then by
+    an absolute one): a second one is refused; after a failed run the lock is given back
+    and a resume goes on."""
+    monkeypatch.chdir(tmp_path)
     store = tmp_path / "p.chunks"
     inner = {}
 
@@ -267,7 +269,7 @@ def test_lock_of_this_process(tmp_path):
             inner["refused"] = True
         return fn(v)
 
-    s = ChunkStore(store, {"kind": "t"}, False)
+    s = ChunkStore("p.chunks", {"kind": "t"}, False)
     equal(run_chunked(nested, {"x": X}, C, store=s, progress=False, jit=False), REF)
     assert inner == {"refused": True}
     s.remove()
