@@ -31,6 +31,7 @@ nav:
       - Sweeps and the reachable set: sweeps.md
       - Two-parameter curves: curves.md
       - Simulation and ensembles: simulation.md
+      - Checkpoints: checkpoints.md
       - Distributed runs: distributed.md
       - Checkpoints: checkpoints.md
       - The real aircraft: aircraft.md
