@@ -24,6 +24,8 @@ __all__ = [
     "char_poly",
     "hopf_test",
     "discriminant",
+    "pair_test",
+    "complex_pairs",
     "UNROLL_MAX",
 ]
 
@@ -191,18 +193,31 @@ def _cubic_real_root(c2, c1, c0):
     p_neg = jnp.minimum(p, -1e-300)
     m = 2.0 * jnp.sqrt(-p_neg / 3.0)
     arg = jnp.clip(3.0 * q / (p_neg * m), -1.0, 1.0)
+    arg = jnp.where(jnp.isfinite(arg), arg, 0.0)
     th = jnp.arccos(arg) / 3.0
     ts = [m * jnp.cos(th - 2.0 * jnp.pi * j / 3.0) for j in range(3)]
     lams = [t - c2 / 3.0 for t in ts]
     big = lams[0]
     for lam in lams[1:]:
         big = jnp.where(jnp.abs(lam) > jnp.abs(big), lam, big)
-    lam = jnp.where(D > 0, t_one - c2 / 3.0, big)
-    for _ in range(2):  # Newton polish on the polynomial
-        f = ((lam + c2) * lam + c1) * lam + c0
+    # D = 0 (a double or triple root): Cardano's form, exact there (the trigonometric one
+    # divides 0 by 0 at a triple root)
+    lam = jnp.where(D >= 0, t_one - c2 / 3.0, big)
+    # Newton polish on the polynomial; a step is kept only where it lowers |p| (next to a
+    # multiple root p' is rounding noise and a plain step jumps away)
+    return _polish(lam, c2, c1, c0)
+
+
+def _polish(lam, c2, c1, c0, steps=2):
+    """Newton steps on ``l^3 + c2 l^2 + c1 l + c0``, each kept only where it lowers |p|."""
+    def p(x):
+        return ((x + c2) * x + c1) * x + c0
+
+    for _ in range(steps):
         fp = (3.0 * lam + 2.0 * c2) * lam + c1
-        step = jnp.where(fp != 0, f / jnp.where(fp != 0, fp, 1.0), 0.0)
-        lam = jnp.where(jnp.isfinite(step), lam - step, lam)
+        new = lam - p(lam) / jnp.where(fp != 0, fp, 1.0)
+        lam = jnp.where((fp != 0) & jnp.isfinite(new) & (jnp.abs(p(new)) <= jnp.abs(p(lam))),
+                        new, lam)
     return lam
 
 
@@ -227,7 +242,11 @@ def eigvals(J):
     """Eigenvalues of a real square matrix, complex128, sorted by decreasing real part.
 
     Closed forms for ``n <= 3`` (the quadratic with a cancellation-free discriminant; the
-    cubic's largest real root, polished by Newton, then deflation), LAPACK beyond.
+    cubic's largest real root, polished by Newton, then deflation; for ``n = 3`` with a
+    decoupled state, a row or column ``i`` zero off the diagonal, ``J_ii`` and the 2x2
+    block without ``i``: exact to rounding where ``J_ii`` meets the block's eigenvalues,
+    which the characteristic polynomial resolves only to its roots' conditioning), LAPACK
+    beyond.
 
     Arguments:
         J: ``(n, n)`` real float64 matrix (a Jacobian).
@@ -250,7 +269,14 @@ def eigvals(J):
         bq = c2 + l1
         cq = c1 + l1 * bq
         l2, l3 = _quadratic_roots(bq, cq)
-        return _sort([l1 + 0j, l2, l3])
+        lams = [l1 + 0j, l2, l3]
+        for i in reversed(range(3)):  # the first decoupled state, if any
+            j, k = [m for m in range(3) if m != i]
+            dec = (((J[i, j] == 0) & (J[i, k] == 0)) | ((J[j, i] == 0) & (J[k, i] == 0)))
+            a, b, c, d = J[j, j], J[j, k], J[k, j], J[k, k]
+            b2, b3 = _quadratic_roots(-(a + d), a * d - b * c, (a - d) ** 2 + 4.0 * b * c)
+            lams = [jnp.where(dec, x, y) for x, y in zip((J[i, i] + 0j, b2, b3), lams)]
+        return _sort(lams)
     lam = jnp.linalg.eigvals(J)
     order = jnp.lexsort((-lam.imag, -lam.real))
     return lam[order]
@@ -310,3 +336,147 @@ def discriminant(J, lam=None):
     lam = eigvals(J) if lam is None else lam
     i, j = jnp.triu_indices(n, 1)
     return jnp.real(jnp.prod((lam[i] - lam[j]) ** 2))
+
+
+_U = 2.220446049250313e-16  # float64 unit roundoff
+
+
+def _disc2(a, b, c, d):
+    """Discriminant of the 2x2 block ``[[a, b], [c, d]]`` and a bound on its rounding error."""
+    val = (a - d) ** 2 + 4.0 * b * c
+    err = 8.0 * _U * ((jnp.abs(a) + jnp.abs(d)) ** 2 + 4.0 * jnp.abs(b * c))
+    return val, err
+
+
+def _pair_test3(J):
+    """:func:`pair_test` for ``n = 3``."""
+    # a decoupled state (row or column i zero off the diagonal, exactly, as a model's
+    # Jacobian has where an equation or a state does not couple): J_ii is an eigenvalue
+    # and the other two are those of the 2x2 block without i, whose discriminant is exact
+    # to rounding even where J_ii meets them (a triple eigenvalue is ill-conditioned
+    # through the characteristic polynomial: roots to eps^(1/3))
+    red_val, red_err, red = jnp.inf, jnp.zeros((), J.dtype), jnp.zeros((), bool)
+    for i in range(3):
+        j, k = [m for m in range(3) if m != i]
+        dec = (((J[i, j] == 0) & (J[i, k] == 0)) | ((J[j, i] == 0) & (J[k, i] == 0)))
+        v, e = _disc2(J[j, j], J[j, k], J[k, j], J[k, k])
+        take = dec & (v < red_val)
+        red_val = jnp.where(take, v, red_val)
+        red_err = jnp.where(take, e, red_err)
+        red = red | dec
+    # otherwise the characteristic polynomial: the factor left by a real root l has the
+    # discriminant d(l) = c2^2 - 2 c2 l - 3 l^2 - 4 c1 (the squared difference of the other
+    # two roots). One real root: it is that root (negative: the complex pair). Three: the
+    # smallest of the three (the closest pair, the one that meets where a pair is born)
+    c2, c1, c0 = char_poly(J)
+    l1 = _cubic_real_root(c2, c1, c0)
+    bq = c2 + l1
+    cq = c1 + l1 * bq
+
+    def dq(lam):
+        return c2 * c2 - 2.0 * c2 * lam - 3.0 * lam * lam - 4.0 * c1
+
+    d1 = dq(l1)
+    sq = jnp.sqrt(jnp.maximum(d1, 0.0))
+    sgn = jnp.where(bq >= 0, 1.0, -1.0)
+    q = -0.5 * (bq + sgn * sq)
+    q_safe = jnp.where(q == 0, 1.0, q)
+    l2 = _polish(jnp.where(q == 0, 0.5 * sq, q), c2, c1, c0)
+    l3 = _polish(jnp.where(q == 0, -0.5 * sq, cq / q_safe), c2, c1, c0)
+    d2, d3 = dq(l2), dq(l3)
+    three = d1 >= 0
+    val, lam = d1, l1
+    for dk, lk in ((d2, l2), (d3, l3)):
+        take = three & (dk < val)
+        val, lam = jnp.where(take, dk, val), jnp.where(take, lk, lam)
+    # rounding error: of p(l) (coefficients included), hence of the root l (first order
+    # at a simple root, square / cube root at a double / triple one), then of d(l)
+    a = jnp.abs(J)
+    A2 = a[0, 0] + a[1, 1] + a[2, 2]
+    A1 = (a[0, 0] * a[1, 1] + a[0, 1] * a[1, 0] + a[0, 0] * a[2, 2] + a[0, 2] * a[2, 0]
+          + a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
+    A0 = (a[0, 0] * (a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
+          + a[0, 1] * (a[1, 0] * a[2, 2] + a[1, 2] * a[2, 0])
+          + a[0, 2] * (a[1, 0] * a[2, 1] + a[1, 1] * a[2, 0]))
+    al = jnp.abs(lam)
+    e_p = 16.0 * _U * (al ** 3 + A2 * al * al + A1 * al + A0)
+    p1 = jnp.abs((3.0 * lam + 2.0 * c2) * lam + c1)
+    p2 = jnp.abs(3.0 * lam + c2)
+    tiny = jnp.finfo(J.dtype).tiny
+    dl = jnp.minimum(jnp.minimum(e_p / jnp.maximum(p1, tiny),
+                                 jnp.sqrt(e_p / jnp.maximum(p2, tiny))), jnp.cbrt(e_p))
+    err = (jnp.abs(2.0 * c2 + 6.0 * lam) * dl + 3.0 * dl * dl
+           + 8.0 * _U * (c2 * c2 + 2.0 * jnp.abs(c2 * lam) + 3.0 * al * al + 4.0 * jnp.abs(c1)
+                         + 2.0 * (jnp.abs(c2) + al) * A2 + 4.0 * A1))
+    return jnp.where(red, red_val, val), jnp.where(red, red_err, err)
+
+
+def complex_pairs(lam, rtol: float = 1e-10):
+    """Number of complex-conjugate pairs among eigenvalues: imaginary parts above
+    ``rtol * (1 + max |lambda|)``, the tolerance of :func:`jaxpursuit.stability.classify`.
+
+    Arguments:
+        lam: ``(n,)`` complex eigenvalues.
+        rtol: the relative tolerance.
+
+    Returns:
+        an int32 scalar.
+    """
+    return jnp.sum(jnp.imag(lam) > rtol * _eig_scale(lam)).astype(jnp.int32)
+
+
+def _eig_scale(lam):
+    return 1.0 + jnp.max(jnp.abs(jnp.where(jnp.isfinite(lam), lam, 0.0)))
+
+
+def pair_test(J, lam=None, pairs=None, rtol: float = 1e-10):
+    """The type-change (focus/node) test: negative where the eigenvalues include a complex
+    pair (``pairs`` of them for ``n > 3``), positive where that pair is two real ones.
+
+    Unlike :func:`discriminant`, it changes sign only where a complex pair turns real: it
+    is the discriminant of the factor of the characteristic polynomial that carries the
+    pair (``-(2 Im)^2`` on the complex side, the squared distance of the two real
+    eigenvalues it turned into on the other), so a real eigenvalue meeting another real
+    one (where the discriminant touches zero) or the pair's real part leaves its sign
+    alone.
+
+    - ``n = 2``: the discriminant ``(a - d)^2 + 4 b c``.
+    - ``n = 3``: with a decoupled state (row or column ``i`` of ``J`` zero off the
+      diagonal) the discriminant of the 2x2 block without ``i``, exact to rounding where
+      ``J_ii`` meets the pair; otherwise the discriminant of the quadratic factor left by
+      the real root (one real root), or the smallest of those of the three factors (three
+      real roots), from the characteristic polynomial.
+    - ``n > 3``: from the eigenvalues ``lam``: ``-(2 Im)^2`` of the ``pairs``-th pair by
+      decreasing imaginary part where there are that many, else the squared smallest gap
+      between real eigenvalues.
+
+    Arguments:
+        J: ``(n, n)`` real matrix (a Jacobian).
+        lam: its eigenvalues (``n > 3`` only; default :func:`eigvals` of ``J``).
+        pairs: the number of pairs on the complex side (``n > 3`` only; default all of
+            ``lam``'s).
+        rtol: the relative size of an imaginary part that counts as complex (``n > 3``).
+
+    Returns:
+        ``(value, error)``: the test and a bound on its rounding error (its sign is
+        certain where ``|value| > error``); ``(1, 0)`` for ``n = 1``.
+    """
+    n = J.shape[-1]
+    if n == 1:
+        return jnp.ones((), J.dtype), jnp.zeros((), J.dtype)
+    if n == 2:
+        return _disc2(J[0, 0], J[0, 1], J[1, 0], J[1, 1])
+    if n == 3:
+        return _pair_test3(J)
+    lam = eigvals(J) if lam is None else lam
+    m = complex_pairs(lam, rtol) if pairs is None else jnp.asarray(pairs, jnp.int32)
+    im, re = jnp.imag(lam), jnp.real(lam)
+    scale = _eig_scale(lam)
+    cplx = jnp.abs(im) > rtol * scale
+    ims = jnp.sort(jnp.where(cplx & (im > 0), im, 0.0))[::-1]
+    has = complex_pairs(lam, rtol) >= m
+    im_m = ims[jnp.clip(m - 1, 0, n - 1)]
+    rs = jnp.sort(jnp.where(cplx, jnp.inf, re))
+    gaps = jnp.where(jnp.isfinite(rs[1:]) & jnp.isfinite(rs[:-1]), rs[1:] - rs[:-1], jnp.inf)
+    val = jnp.where(has & (m > 0), -(2.0 * im_m) ** 2, jnp.min(gaps) ** 2)
+    return val, 1e3 * _U * scale * scale

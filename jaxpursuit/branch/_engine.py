@@ -29,7 +29,7 @@ import jax.numpy as jnp
 from jax import lax
 
 from .._bracket import illinois_update, secant_point
-from ..linalg import char_poly, cofactor_kernel, det, discriminant, eigvals, hopf_test, solve_det
+from ..linalg import cofactor_kernel, complex_pairs, det, eigvals, hopf_test, pair_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
 from ._levels import Level, parse_level
@@ -123,16 +123,11 @@ def _constraint_level(model, name):
 class _Ctx:
     """The functions of one branch computation (closed over the parameters)."""
 
-    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings, pair_ref=None):
+    def __init__(self, prob: ContinuationProblem, p: dict, settings: Settings):
         self.prob, self.p, self.s = prob, p, settings
         m = prob.model
         self.n = m.n
         self.field = m.f_regular if prob.through_singular else m.f
-        # n = 3: refine the focus/node change on the discriminant of the quadratic factor
-        # left after deflating the real eigenvalue nearest pair_ref (the full discriminant
-        # also touches zero where two real eigenvalues cross, which would attract the
-        # refinement)
-        self.pair_ref = pair_ref
 
     def q(self, lam):
         q = dict(self.p)
@@ -181,21 +176,24 @@ class _Ctx:
         m = self.prob.model
         return jax.jacfwd(m.f)(u[: self.n], self.q(u[self.n]))
 
-    def type_test(self, J):
-        """The focus/node test (see ``pair_ref``)."""
-        disc = discriminant(J)
-        if self.pair_ref is not None and self.n == 3:
-            # the real root next to pair_ref, by Newton on the characteristic polynomial
-            # (smooth in the point, unlike picking among computed eigenvalues)
-            c2, c1, c0 = char_poly(J)
-            lr = self.pair_ref
-            for _ in range(5):
-                pv = ((lr + c2) * lr + c1) * lr + c0
-                dp = (3.0 * lr + 2.0 * c2) * lr + c1
-                lr = lr - pv / jnp.where(dp == 0, 1.0, dp)
-            bq = c2 + lr
-            disc = bq * bq - 4.0 * (c1 + lr * bq)
-        return disc
+    def type_test(self, J, lam=None, pairs=None):
+        """The type-change test and its rounding-error bound ``err`` (:func:`pair_test`):
+        its sign changes only where a complex pair turns real. ``n <= 3``: shifted by
+        ``err``, so that it is negative only where the pair is certain (a double real
+        eigenvalue, the test zero to rounding, counts as real: no event where two real
+        eigenvalues meet). ``n > 3``: relative to ``pairs`` complex pairs (the count on
+        the complex side of a bracket)."""
+        val, err = pair_test(J, lam, pairs, self.s.hyperbolic_rtol)
+        if self.n <= 3:
+            val = val + err
+        return val, err
+
+    def type_column(self, J, lam):
+        """The per-point type column: the test itself for ``n <= 3`` (one pair at most: its
+        sign is the count), the number of complex pairs for ``n > 3``."""
+        if self.n <= 3:
+            return self.type_test(J)[0]
+        return complex_pairs(lam, self.s.hyperbolic_rtol).astype(jnp.float64)
 
     def point(self, u, t, A, bp):
         """Eigenvalues, stability and the test vector at a branch point (jitted with the
@@ -219,7 +217,7 @@ class _Ctx:
         nu, ty = classify(lam, self.s.hyperbolic_rtol)
         re = jnp.real(lam)
         crit = re[jnp.argmin(jnp.abs(re))]  # real part closest to zero: stability crossings
-        tests = jnp.stack([t[self.n], bp, hopf_test(J, lam), discriminant(J, lam), dom, crit]
+        tests = jnp.stack([t[self.n], bp, hopf_test(J, lam), self.type_column(J, lam), dom, crit]
                           + levs + dlevs)
         return lam, nu, ty, tests
 
@@ -322,6 +320,28 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
                  & jnp.isfinite(fv))
     t, _, _ = ctx.tangent(v, t0, regular)
     return v, t, converged, it, fv
+
+
+def _type_certified(ctx, v, t, u0, t0, u1, pairs):
+    """Whether a refined type change is certain: the type test has opposite signs at
+    ``v -+ h t``, each larger than its rounding-error bound, with ``h`` the larger of four
+    refinement tolerances and ``1e-8`` (relative). Where rounding hides the sign over a
+    wider interval (zeros that coincide or nearly so, a test that vanishes to higher
+    order) the point is not separated from its neighbours and the event is reported with
+    ``converged = false`` and its bracket."""
+    s1 = jnp.dot(t0, u1 - u0)
+    s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
+    h = jnp.maximum(4.0 * ctx.s.refine_tol, 1e-8) * (1.0 + jnp.abs(s1))
+
+    def side(w):
+        _, A = value_and_jacobian(ctx.F, w)
+        J = ctx.jac_orig(w, A)
+        return ctx.type_test(J, eigvals(J) if ctx.n > 3 else None, pairs)
+
+    val, err = jax.vmap(side)(jnp.stack([v - h * t, v + h * t]))
+    if ctx.n <= 3:  # the test is shifted by err: certain complex below 0, real above 2 err
+        val = val - err
+    return (val[0] * val[1] < 0) & jnp.all(jnp.abs(val) > err)
 
 
 TRACE_COUNT = [0]  # incremented each time a batch of branches is traced (tests: no recompiles)
@@ -533,6 +553,12 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     nu_a, nu_b = NU[:-1], NU[1:]
     eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
     dstab = nu_a != nu_b
+    # a type change: the number of complex pairs changes (n <= 3: the type test changes
+    # sign, which it does only there; n > 3: the stored counts differ)
+    if n <= 3:
+        ch_type = sc[:, C_TYPE]
+    else:
+        ch_type = (a[:, C_TYPE] != b[:, C_TYPE]) & fin[:, C_TYPE]
     # The detectors: a mask of the intervals where each fires. The Hopf point is detected
     # by its test function and a change of the unstable count, and refined on the real part
     # closest to zero (the Hopf test also vanishes at neutral saddles).
@@ -543,7 +569,7 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             (K_HOPF, "crit", (sc[:, C_HOPF] & eig_ok & dstab)[:, None], "hopf"),
             (K_BP, "bp", sc[:, C_BP:C_BP + 1], "branch_point"),
             (K_STAB, "crit", (eig_ok & dstab)[:, None], "stability"),
-            (K_TYPE, "type", (sc[:, C_TYPE] & eig_ok)[:, None], "type")]
+            (K_TYPE, "type", (ch_type & eig_ok)[:, None], "type")]
     dets = [d[:3] for d in dets if d[3] in prob.detect]
     if prob.through_singular:
         dets.append((K_BOUNDARY, "dom", sc[:, C_DOM:C_DOM + 1]))
@@ -581,7 +607,7 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             re = jnp.real(eigvals(J))
             out["crit"] = re[jnp.argmin(jnp.abs(re))]
         if "type" in tests:
-            out["type"] = _Ctx(prob, c.p, st, pair_ref=ref).type_test(J)
+            out["type"] = c.type_test(J, eigvals(J) if n > 3 else None, ref)[0]
         if "dom" in tests:
             out["dom"] = c.domain(v)
         jl0 = jnp.maximum(jl, 0)
@@ -623,14 +649,14 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             d, jl = col_det[col], col_lev[col]
             kind0 = kinds[d]
             u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
-            # the type test: the real eigenvalue at the bracket end that has a complex pair
-            l0, l1 = buf["LAM"][step], buf["LAM"][step + 1]
-            cplx0 = jnp.any(jnp.abs(jnp.imag(l0)) > 1e-12 * (1.0 + jnp.abs(l0)))
-            lc = jnp.where(cplx0, l0, l1)
-            ref = jnp.real(lc)[jnp.argmin(jnp.abs(jnp.imag(lc)))]
+            # the type test, n > 3: relative to the pair count on the bracket's complex side
+            ref = jnp.maximum(TV[step, C_TYPE], TV[step + 1, C_TYPE]).astype(jnp.int32) \
+                if n > 3 else None
             v, t, conv, it, _ = _refine(
                 ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
                 type_det[d] & (model.n > 3), st.refine_iters)
+            if "type" in tests:
+                conv = conv & (~type_det[d] | _type_certified(ctx, v, t, u0, t0, u1, ref))
             if prob.spectral:
                 _, A = value_and_jacobian(ctx.F, v)
                 lam = eigvals(ctx.jac_orig(v, A))
