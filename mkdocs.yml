@@ -33,7 +33,6 @@ nav:
       - Simulation and ensembles: simulation.md
       - Checkpoints: checkpoints.md
       - Distributed runs: distributed.md
-      - Checkpoints: checkpoints.md
       - The real aircraft: aircraft.md
       - Command line: cli.md
   - The paper, reproduced: paper/report.md
