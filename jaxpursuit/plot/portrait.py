@@ -20,6 +20,20 @@ _MARKERS = {
 }
 
 
+def _break_jumps(y, xspan: float, yspan: float):
+    """The trajectory with a NaN row wherever it jumps by more than half the window in
+    either axis (a periodic state wrapped by a full period), so no line crosses the plot
+    at the wrap."""
+    import numpy as np
+
+    y = np.asarray(y, float)
+    if len(y) < 2:
+        return y
+    d = np.abs(np.diff(y, axis=0))
+    jump = np.nonzero((d[:, 0] > 0.5 * xspan) | (d[:, 1] > 0.5 * yspan))[0]
+    return np.insert(y, jump + 1, np.nan, axis=0) if jump.size else y
+
+
 def _axis_label(name: str, unit: str) -> str:
     return style.label(name, unit)
 
@@ -53,7 +67,10 @@ def phase_portrait(data, path=None, ax=None, title: str | None = None, dpi: int 
         X, Y, U, V = data.field
         ax.quiver(X, Y, 0.035 * U, 0.035 * V, color="0.55", angles="xy", scale_units="xy",
                   scale=1.0, pivot="mid", width=0.003, headwidth=3.5, headlength=4, zorder=1)
+    xspan = abs(data.xlim[1] - data.xlim[0])
+    yspan = abs(data.ylim[1] - data.ylim[0])
     for y, d in zip(data.trajectories, data.directions):
+        y = _break_jumps(y, xspan, yspan)
         ax.plot(y[:, 0], y[:, 1], color=_C["blue"],
                 lw=0.6 if d > 0 else 0.45, alpha=0.9 if d > 0 else 0.5, zorder=2)
     ax.plot(data.starts[:, 0], data.starts[:, 1], ".", color="k", ms=1.8, zorder=3)
