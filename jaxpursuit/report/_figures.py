@@ -184,11 +184,11 @@ def fig10(h, h_paper, r_star: float | None, eta_engage: float, path) -> None:
         ax_v.plot(cols["t"], cols["V"], color=color, lw=1.2, ls=ls)
         ax_a.plot(cols["t"], cols["dVdt"], color=color, lw=1.2, ls=ls)
     if r_star is not None:
-        _ref_line(ax_r, r_star, f"R* = a\u221a(1 \u2212 \u03b7/\u03b7e) = {r_star:.4f} m "
+        _ref_line(ax_r, r_star, f"R* = a\u221a(1 \u2212 \u03b7/\u03b7e) = {r_star:.4f} m\n"
                   f"(equilibrium at \u03b7 = {_paper.ETA_FIG10_PAPER:g})", color=_ORANGE,
-                  where=0.3)
-    _ref_line(ax_p, math.pi / 2, "\u03c0/2", where=0.3, va="top")
-    _ref_line(ax_v, _aw(h), f"a\u03c9 = {_aw(h):g} m/s", where=0.3, va="top")
+                  where=0.03, va="top")
+    _ref_line(ax_p, math.pi / 2, "\u03c0/2", where=0.08, va="top")
+    _ref_line(ax_v, _aw(h), f"a\u03c9 = {_aw(h):g} m/s", where=0.08, va="top")
     ax_r.set_ylabel("R [m]")
     ax_p.set_ylabel("\u03c6 [rad]")
     ax_v.set_ylabel("V [m/s]")
