@@ -150,10 +150,10 @@ def report(S: dict, items: list[dict]) -> str:
         "",
         "Fig. 6: the 2-D equilibria form one closed curve `(r, phi, k) = (cos s, s, sin s)`, "
         "continued through `r = 0` on the desingularized field (the engagement points "
-        "`(0, +-pi/2, +-1)` are ordinary folds). The markers at `k = 0` are labelled Hopf by "
-        "the test function, but the point is a degenerate centre (`H = r^2/2 - r cos phi` is "
-        "conserved), not a Hopf bifurcation: no limit cycle is born. The `level` marker is "
-        "`k = 1`, reached only at the engagement fold.",
+        "`(0, +-pi/2, +-1)` are ordinary folds, `LP/EP`). The points at `k = 0` pass the "
+        "Hopf test, but they are degenerate centres (`C`: `H = r^2/2 - r cos phi` is "
+        "conserved), not Hopf bifurcations: no limit cycle is born. The level `k = 1` (`UZ`) "
+        "is reached only at the engagement fold.",
         "",
         "![Fig. 7](fig7.png)",
         "",
