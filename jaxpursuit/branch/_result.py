@@ -151,7 +151,8 @@ class Events(eqx.Module):
     """Refined special points of a branch, in fixed-size buffers (``count`` valid).
 
     ``kind`` indexes :data:`EVENT_KINDS`; ``bracket`` holds the parameter values of the two
-    branch points that bracketed the event (``event_list`` gives them in increasing order); ``level`` is the index of the level expression
+    branch points that bracketed the event (``event_list`` gives them in increasing
+    order); ``level`` is the index of the level expression
     for ``level`` events (else -1); ``converged`` says whether the refinement converged.
     """
 

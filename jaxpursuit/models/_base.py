@@ -360,17 +360,6 @@ class Model:
         wrapped = x - safe * jnp.ceil(x / safe - 0.5)
         return jnp.where(P > 0, wrapped, x)
 
-    def wrap(self, x) -> jnp.ndarray:
-        """States ``x`` (shape ``(..., n)``) with each periodic state brought into
-        ``(-P/2, P/2]`` of its period ``P`` (``phi`` into ``(-pi, pi]``); others unchanged."""
-        x = jnp.asarray(x)
-        if not self.periodic:
-            return x
-        P = jnp.array([self.periodic.get(s, 0.0) for s in self.states], dtype=x.dtype)
-        safe = jnp.where(P > 0, P, 1.0)
-        wrapped = x - safe * jnp.ceil(x / safe - 0.5)
-        return jnp.where(P > 0, wrapped, x)
-
     def state_vector(self, x) -> jnp.ndarray:
         """A state given as a sequence or a name -> value mapping, as a float64 vector
         (a mapping of arrays broadcasts to a batch of shape ``(..., n)``)."""
