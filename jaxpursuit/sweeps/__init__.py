@@ -10,8 +10,10 @@ and optionally the equilibrium, eigenvalues and type at recorded throttles.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import numbers
 
 import equinox as eqx
 import jax
@@ -60,7 +62,65 @@ def sweep_settings(max_events: int = 5) -> Settings:
                     refine_tol=1e-11)
 
 
-def sweep(model, param: str, start: float, stop: float, grid, *, params=None, log=(),
+_START = "__start__"  # the per-lane start values among a chunk's inputs
+
+
+def _start_values(model, start, fixed: dict, pts: dict, shape: tuple):
+    """A sweep's ``start`` as ``(None, value)`` for one number, else ``(values over the
+    grid points, label)``: an expression in parameter and derived names, an array of the
+    grid's shape, or a function ``start(p)`` evaluated once over all points (one vmapped
+    trace, not compiled into the chunk program, which takes the values as data)."""
+    if isinstance(start, str):
+        try:
+            return None, float(start)
+        except ValueError:
+            pass
+    elif isinstance(start, numbers.Real) or (np.ndim(start) == 0 and not callable(start)):
+        return None, float(start)
+    size = int(np.prod(shape))
+    if callable(start):
+        label = getattr(start, "__qualname__", "function")
+
+        def one(v):
+            return jnp.asarray(start(model.parameters({**fixed, **v})), jnp.float64)
+
+        try:
+            vals = jax.vmap(one)({k: jnp.asarray(v, jnp.float64) for k, v in pts.items()})
+        except Exception as e:
+            raise GridError(f"start({label}) could not be evaluated at the grid points "
+                            f"({type(e).__name__}: {e}); it must map a parameter dict to a "
+                            "scalar with jax.numpy operations") from e
+        if vals.shape != (size,):
+            raise GridError(f"start({label}) must return a scalar per grid point, got shape "
+                            f"{vals.shape[1:]}")
+    elif isinstance(start, str):
+        label = start.strip()
+        vals = _start_expr(model, label, fixed, pts)
+    else:
+        label = "array"
+        vals = np.asarray(start, np.float64)
+        if vals.shape not in (tuple(shape), (size,)):
+            raise GridError(f"an array start must have the grid's shape {tuple(shape)}, got "
+                            f"{vals.shape}")
+    vals = np.asarray(vals, np.float64)
+    # an expression of fixed parameters only is one value: every point starts there
+    vals = np.full(size, float(vals)) if vals.size == 1 else vals.reshape(size).copy()
+    return vals, label
+
+
+def _start_expr(model, text: str, fixed: dict, pts: dict):
+    """An expression start (``"0.05*eta_engage"``) over the grid points: Python arithmetic
+    in the model's parameter names and its derived constants."""
+    from ..branch._levels import _FUNCS, _compile_side
+
+    p = model.parameters({**fixed, **pts})
+    env = dict(p)
+    env.update(model.derived_values(p))
+    code = _compile_side(text, set(env), text)
+    return np.asarray(eval(code, {"__builtins__": {}}, {**_FUNCS, **env}), np.float64)
+
+
+def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
           record=None, engage: str | None = None, available: float = 1.0,
           chunk: int = 4096, out=None, resume: bool = False, progress=True,
           settings: Settings | None = None, through_singular: bool = False):
@@ -70,8 +130,12 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         model: a model or its name.
         param: the continuation parameter (``"eta"``).
         start, stop: its range; each branch starts from the equilibrium at ``start``.
-            ``start`` may be a function ``start(p)`` of the grid point's parameters (e.g.
-            ``lambda p: 0.05 * jaxpursuit.constants(p)["eta_engage"]``).
+            ``start`` may depend on the grid point: an expression in parameter names and
+            the model's derived constants (``"0.05*eta_engage"``), an array of the grid's
+            shape, or a function ``start(p)`` of the point's parameters (e.g. ``lambda p:
+            0.05 * jaxpursuit.constants(p)["eta_engage"]``). All three are evaluated once
+            over the grid and passed to the compiled chunk program as data, so a new
+            function object (or expression, or array) does not recompile it.
         grid: name -> values for any number of model parameters, or a :class:`Grid`.
         params: fixed values of other parameters.
         log: grid axes that are logarithmic (checked positive; used by the heatmap).
@@ -139,19 +203,28 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     settings = settings or sweep_settings(4 + len(rec) + len(levels))
     settings.check()
     n = model.n
-    start_fn = start if callable(start) else None
-    start_f = float("nan") if start_fn else float(start)
+    pts = grid.points()
+    start_vals, start_label = _start_values(model, start, fixed, pts, grid.shape)
+    per_lane = start_vals is not None
+    start_f = float("nan") if per_lane else start_label
     stop_f = float(stop)
 
-    static = _Static(problem, kind, engage_idx, tuple(rec_idx), start_fn)
+    static = _Static(problem, kind, engage_idx, tuple(rec_idx))
     fixed_a = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
     start_a, stop_a = jnp.asarray(start_f, jnp.float64), jnp.asarray(stop_f, jnp.float64)
 
     def chunk_fn(vals):
-        return _chunk(static, vals, fixed_a, start_a, stop_a, settings)
+        vals = dict(vals)
+        s0 = vals.pop(_START) if per_lane else start_a
+        return _chunk(static, vals, fixed_a, s0, stop_a, settings)
 
+    inputs = {**pts, _START: start_vals} if per_lane else pts
+    # checkpoints of a per-point start are tied to its values, not to a function's name
+    start_meta = ({"start": start_label,
+                   "sha256": hashlib.sha256(start_vals.tobytes()).hexdigest()}
+                  if per_lane else start_f)
     meta = {"model": model.name, "param": param,
-            "start": getattr(start_fn, "__qualname__", None) if start_fn else start_f,
+            "start": start_meta,
             "stop": stop_f,
             "grid": grid.fingerprint(), "axes": list(grid.names), "fixed": fixed,
             "record": rec, "levels": levels, "engage": [kind, engage_expr], "chunk": chunk,
@@ -160,8 +233,7 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
     if out is not None:  # what the chunks depend on beyond the names: a resume must match it
         meta["model_fingerprint"] = model.fingerprint()
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
-    pts = grid.points()
-    res = run_chunked(chunk_fn, pts, chunk, store=store, progress=progress, jit=False)
+    res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False)
     if res is None:  # one of several processes, not the first: process 0 writes the dataset
         return None
 
@@ -187,7 +259,7 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         f"{pname}_min": (dims, eng, {"units": model.params[param].unit, "long_name":
                          f"minimal {param} that engages ({kind}"
                          + (f" {engage_expr}" if engage_expr else "") + "); NaN: none in "
-                         f"[{'start(p)' if start_fn else f'{start_f:g}'}, {stop_f:g}]"}),
+                         f"[{'start(p)' if per_lane else f'{start_f:g}'}, {stop_f:g}]"}),
         "feasible": (dims, feasible.astype(np.int8), {"long_name": f"{pname}_min <= "
                      f"available ({available:g})", "flag_values": "-1 0 1",
                      "flag_meanings": "unknown_branch_failed not_engageable engageable"}),
@@ -201,6 +273,11 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         f"{pname}_focus_node": (dims, res["focus_node"].reshape(shape),
                                 {"units": model.params[param].unit,
                                  "long_name": f"{param} of the focus/node change"}),
+        f"{pname}_focus_node_converged": (
+            dims, res["focus_node_converged"].reshape(shape).astype(np.int8),
+            {"long_name": f"{pname}_focus_node located to the refinement tolerance",
+             "flag_values": "-1 0 1",
+             "flag_meanings": "no_change not_converged converged"}),
         "n_steps": (dims, res["n_steps"].reshape(shape).astype(np.int32),
                     {"long_name": "continuation points on the branch"}),
         "n_rejected": (dims, res["n_rejected"].reshape(shape).astype(np.int32),
@@ -230,13 +307,13 @@ def sweep(model, param: str, start: float, stop: float, grid, *, params=None, lo
         data["type"] = (dims + (rdim,), res["rec_type"].reshape(shape + (len(rec),))
                         .astype(np.int32), {"long_name": "equilibrium type",
                                             "flag_meanings": ", ".join(TYPES)})
-    from .. import __version__
+    from .._version import __version__
 
     ds = xr.Dataset(data, coords=cds, attrs={
         "title": f"jaxpursuit sweep of {model.name} in {param}",
         "model": model.name, "model_description": model.description,
         "continuation_parameter": param, "stop": stop_f,
-        "start": str(getattr(start_fn, "__qualname__", "function")) if start_fn else start_f,
+        "start": str(start_label) if per_lane else start_f,
         "available": available, "engage": f"{kind}" + (f":{engage_expr}" if engage_expr else ""),
         "fixed_parameters": json.dumps({k: model.parameters(fixed)[k].item()
                                         for k in model.params if k not in grid.names
@@ -257,21 +334,19 @@ class _Static(eqx.Module):
     kind: str = eqx.field(static=True)
     engage_idx: int = eqx.field(static=True)
     rec_idx: tuple = eqx.field(static=True)
-    start_fn: object = eqx.field(static=True)
 
 
 @eqx.filter_jit
 def _chunk(static, vals, fixed, start, stop, settings):
     """One chunk of grid points: a batch of branches and the per-point quantities.
-    Cached across calls: a second sweep of the same kind does not recompile."""
+    ``start`` is one number (a scalar) or the lanes' own (an array). Cached across calls by
+    what it computes (the problem, the events reported, the shapes): a second sweep of the
+    same kind does not recompile, whatever its start values."""
     problem, kind, engage_idx = static.problem, static.kind, static.engage_idx
-    rec_idx, start_fn = static.rec_idx, static.start_fn
+    rec_idx = static.rec_idx
     model, param = problem.model, problem.param
     rec = rec_idx
-    start_f, stop_f = start, stop
-    s0 = jax.vmap(lambda v: start_fn(model.parameters({**fixed, **v})))(vals) \
-        if start_fn else start_f
-    B = continuation_batch(problem, s0, stop_f, params={**fixed, **vals}, settings=settings)
+    B = continuation_batch(problem, start, stop, params={**fixed, **vals}, settings=settings)
     ev = B.events
     if kind == "level":
         m_eng = (ev.kind == K_LEVEL) & (ev.level == engage_idx)
@@ -279,7 +354,8 @@ def _chunk(static, vals, fixed, start, stop, settings):
         m_eng = ev.kind == K_BOUNDARY
     eng, _ = _first(m_eng, ev.param)
     x_eng, _ = _first(m_eng, ev.x)
-    fn, _ = _first(ev.kind == K_TYPE, ev.param)
+    fn, has_fn = _first(ev.kind == K_TYPE, ev.param)
+    fn_conv, _ = _first(ev.kind == K_TYPE, ev.converged, False)
     margins = {}
     for cname, cfn in model.constraints.items():
         def margin(v, x, e, cfn=cfn):
@@ -289,7 +365,9 @@ def _chunk(static, vals, fixed, start, stop, settings):
 
         margins[f"margin_{cname}"] = jax.vmap(margin)(vals, x_eng, eng)
     res = {
-        "eng": eng, "focus_node": fn, "n_steps": B.count, "status": B.status,
+        "eng": eng, "focus_node": fn,
+        "focus_node_converged": jnp.where(has_fn, fn_conv.astype(jnp.int8), -1),
+        "n_steps": B.count, "status": B.status,
         "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
         **margins,
     }
