@@ -37,8 +37,7 @@ from ._baselines import (
 )
 from ._util import Disagreement, check_rel, machine, peak_rss_mib
 
-AUTO_US = 1300.0  # AUTO-07p on this machine, per grid point (issue #3)
-CHUNK = 4096
+CHUNK = 4096  # (AUTO-07p on the same grid, measured in the same run: bench_auto.py)
 
 
 def grid(n):
@@ -85,8 +84,7 @@ def ours(n, chunk=CHUNK, repeats=3):
             "points_per_s": pts / run, "us_per_point": run / pts * 1e6,
             "peak_rss_mib": peak_rss_mib(), "max_rel_err": err,
             "lockstep_mean_over_max": eff, "lockstep_worst_chunk": eff_min,
-            "loop_iterations_mean": float(it.mean()), "loop_iterations_max": int(it.max()),
-            "ratio_vs_auto": AUTO_US / (run / pts * 1e6)}
+            "loop_iterations_mean": float(it.mean()), "loop_iterations_max": int(it.max())}
 
 
 def subset_points(n_pts, n=64):
@@ -210,19 +208,16 @@ def run(quick=False, full=False, sizes=None):
         us = same[0]["us_per_point"] if same else ref["us_per_point"]
         b["ours_us_per_point"] = us
         b["ratio"] = b["us_per_point"] / us
-    base.append({"name": "AUTO-07p (issue #3 figure, not rerun)", "us_per_point": AUTO_US,
-                 "ours_us_per_point": rows[-1]["us_per_point"],
-                 "ratio": AUTO_US / rows[-1]["us_per_point"], "extrapolated": False})
     return {"rows": rows, "baselines": base}
 
 
 def show(res):
     print(f"{'sweep':<12}{'run [s]':>9}{'points/s':>10}{'us/point':>10}{'compile [s]':>12}"
-          f"{'RSS [MiB]':>10}{'lock-step':>10}{'x AUTO':>8}")
+          f"{'RSS [MiB]':>10}{'lock-step':>10}")
     for r in res["rows"]:
         print(f"{r['grid']}x{r['grid']:<8}{r['median_s']:>9.3f}{r['points_per_s']:>10.0f}"
               f"{r['us_per_point']:>10.1f}{r['compile_s']:>12.1f}{r['peak_rss_mib']:>10.0f}"
-              f"{r['lockstep_mean_over_max']:>10.2f}{r['ratio_vs_auto']:>8.1f}")
+              f"{r['lockstep_mean_over_max']:>10.2f}")
     print(f"{'baseline per point':<44}{'us/point':>10}{'ours':>8}{'x ours':>8}")
     for b in res["baselines"]:
         note = " (subset, extrapolated)" if b.get("extrapolated") else ""
