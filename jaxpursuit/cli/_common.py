@@ -17,6 +17,7 @@ __all__ = [
     "ParseError",
     "parse_sets",
     "parse_range",
+    "add_model_option",
     "add_parameter_options",
     "check_output",
     "write_json",
@@ -42,6 +43,12 @@ def say(msg: str) -> None:
     """One progress line on stderr (silenced by ``--quiet``)."""
     if not QUIET["on"]:
         print(msg, file=sys.stderr, flush=True)
+
+
+def add_model_option(p: argparse.ArgumentParser) -> None:
+    """``--model NAME`` (a registered model, or ``FILE.py:NAME`` of the user's own)."""
+    p.add_argument("--model", required=True,
+                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
 
 
 def add_parameter_options(p: argparse.ArgumentParser) -> None:

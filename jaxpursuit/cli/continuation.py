@@ -9,6 +9,7 @@ import sys
 from ._common import (
     FIGURE_EXTS,
     ParseError,
+    add_model_option,
     add_parameter_options,
     check_output,
     parse_sets,
@@ -188,8 +189,7 @@ def register(sub) -> None:
         "stability and type changes, levels and the singular boundary. Without --out\n"
         "it prints the summary and the events only.",
     )
-    c.add_argument("--model", required=True,
-                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    add_model_option(c)
     c.add_argument("--param", required=True,
                    help="the continuation parameter (one of the model's parameters)")
     c.add_argument("--from", dest="start", type=float, required=True,

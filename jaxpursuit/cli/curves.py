@@ -8,6 +8,7 @@ import json
 from ._common import (
     FIGURE_EXTS,
     ParseError,
+    add_model_option,
     add_parameter_options,
     check_output,
     parse_range,
@@ -176,8 +177,7 @@ def register(sub) -> None:
         "throttle reaching --available) as a curve in two parameters, by continuation of\n"
         "the augmented system; with --all-limits, the whole boundary of the reachable set.",
     )
-    b.add_argument("--model", required=True,
-                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    add_model_option(b)
     b.add_argument("--params", required=True, metavar="P1,P2", help="the curve's two parameters")
     b.add_argument("--from-event", default=None, metavar="EVENT",
                    help="fold, hopf, boundary or level:EXPR=VALUE (default: the model's "
@@ -216,8 +216,7 @@ def register(sub) -> None:
         "parameter point and print its derivative and elasticity with respect to each\n"
         "model parameter.",
     )
-    s.add_argument("--model", required=True,
-                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    add_model_option(s)
     s.add_argument("--at", default="", metavar="A=V,B=W",
                    help="the point: comma-separated parameter values (default: the model's "
                    "defaults)")

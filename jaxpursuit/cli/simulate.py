@@ -6,6 +6,7 @@ import argparse
 
 from ._common import (
     FIGURE_EXTS,
+    add_model_option,
     add_parameter_options,
     check_output,
     parse_sets,
@@ -191,8 +192,7 @@ def register(sub) -> None:
         "  jaxpursuit portrait --model paper3d --set eta=0.5 --axes r,phi --x0 k=0.5 "
         "--out p3.png",
     )
-    p.add_argument("--model", required=True,
-                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    add_model_option(p)
     add_parameter_options(p)
     p.add_argument("--real-time", action="store_true",
                    help="use the model's real-time form (paperXd -> paperXd_rt: R in m, t in s)")
@@ -240,8 +240,7 @@ def register(sub) -> None:
         "--stop-when 'V=a*omega' --out v.csv\n"
         "  jaxpursuit simulate --model paper2d --set k=1.5 --until-capture 1e-8 --out c.csv",
     )
-    s.add_argument("--model", required=True,
-                   help="model name or FILE.py:NAME (see `jaxpursuit models`)")
+    add_model_option(s)
     add_parameter_options(s)
     s.add_argument("--throttle", "--schedule", action="append", metavar="SPEC",
                    help="a parameter schedule, e.g. 'step:t=10,eta=0.66' (repeatable)")

@@ -12,6 +12,7 @@ import numpy as np
 from ._common import (
     FIGURE_EXTS,
     ParseError,
+    add_model_option,
     add_parameter_options,
     check_output,
     parse_sets,
@@ -150,8 +151,7 @@ def register(sub) -> None:
         "      --record eta=0.1:0.9:5 --out sweep.nc --plot reachable.png\n"
         "a killed sweep continues with the same command plus --resume.",
     )
-    s.add_argument("--model", required=True,
-                   help="model name (see `jaxpursuit models`) or FILE.py:NAME of your own")
+    add_model_option(s)
     s.add_argument("--param", required=True, help="the continuation parameter (eta)")
     s.add_argument("--from", dest="start", type=float, required=True,
                    help="start value (each grid point starts from its equilibrium there)")
