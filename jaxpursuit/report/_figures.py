@@ -212,7 +212,7 @@ def reachable_map(ds, v_max: float, path) -> None:
     marked."""
     from jaxpursuit.plot.maps import reachable_heatmap
 
-    title = ("Reachable engagement set of the Table 1 aircraft (paper model): the least "
+    title = ("Reachable set of the Table 1 aircraft (paper model):\nthe least "
              "engaging throttle \u03b7$_\\mathregular{min}$")
     a = np.geomspace(float(ds["a"].min()), float(ds["a"].max()), 200)
     fig = reachable_heatmap(ds, None, x="a", y="omega", log=True, title=title,
