@@ -26,12 +26,13 @@ Jacobian and parameter derivatives, and the phi equation multiplied by ``r``
 the closed-form equilibrium at ``eta = 0.05 C2 / C1`` of the run's circle (the start of
 our sweep), reading the circles one per run from a file ``points``.
 
-The two forms (both one AUTO process for the whole grid, the executable linked against
-AUTO's library as its own makefiles do, run with the old numeric constants file
-``fort.2`` that holds one block per run):
+The two forms run the model's executable, linked against AUTO's library as its own
+makefiles do, with the old numeric constants file ``fort.2``, which holds one block per
+run and lets one process do many runs (no process start per grid point):
 
-- :func:`branch_per_point`: one branch per grid point, ``eta`` from the start to the
-  first LP (``ILP = -1`` stops there), ``DSMAX = 0.05``;
+- :func:`branch_per_point`: one branch per grid point, all in one process (or split over
+  several at once), ``eta`` from the start to the first LP (``ILP = -1`` stops there),
+  ``DSMAX = 0.05``;
 - :func:`fold_per_row`: per omega row, the branch at the row's first ``a`` locates the
   fold (one process for all rows), then AUTO's two-parameter fold continuation
   (``ISW = 2`` restarted at that LP, free parameters ``a`` and ``eta``) runs along the
@@ -39,7 +40,7 @@ AUTO's library as its own makefiles do, run with the old numeric constants file
   (second process, restarting from the first one's solutions relabelled one per row).
 
 ``fort.7`` (every step) and ``fort.9`` (diagnostics) go to ``/dev/null``: at 256 x 256
-they would be about 1 GB; the answers are read from ``fort.8`` (labelled points, 11
+they would be several hundred MB; the answers are read from ``fort.8`` (labelled points, 11
 significant digits). Wall time is the processes' time from start to exit; the input files
 are written and ``fort.8`` parsed outside it. CPU time is the children's user + system
 time over the same span.
@@ -54,7 +55,7 @@ import subprocess
 import tarfile
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -168,7 +169,6 @@ class Settings:
     fold_dsmax: float = 5.0
     fold_epss: float = 1e-9   # location of the UZ points at the grid's a (to 1e-11 in a)
     eta_start: float = 0.05   # start at eta = eta_start * C2 / C1, as our sweep
-    extra: dict = field(default_factory=dict)
 
     def describe(self):
         return (f"analytic Jacobian, EPSL = EPSU = {self.epsl:g}, ISP = {self.isp}; "
