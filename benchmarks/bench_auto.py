@@ -6,7 +6,8 @@
 The grid is the sweep benchmark's (the paper's 3-D model, Table 1 aircraft, a in
 [20, 400] m x omega in [0.02, 0.3] rad/s, log axes): 16 x 16 with ``--quick``, 64 x 64 by
 default, 64 x 64 and 256 x 256 with ``--full``. Per grid, in interleaved rounds (the
-order rotating from round to round, so that neither side always runs first):
+order rotating from round to round, so that neither side always runs first; 5 rounds, 3
+with ``--full``, 2 with ``--quick``):
 
 - ours: ``jaxpursuit.sweep`` with the sweep's own settings (compiled before the first
   round; the timed call is the compiled run), every lane to engagement with all events;
@@ -35,7 +36,7 @@ import time
 import numpy as np
 
 from . import _auto07p as auto
-from ._util import check_rel, machine
+from ._util import Disagreement, check_rel, machine
 
 FORMS = ("ours", "auto_point", "auto_point_cores", "auto_fold")
 LABELS = {
@@ -59,13 +60,16 @@ def _ours(n):
 
 
 def _auto(form, exe, g, st, cores):
-    if form == "auto_fold":
-        r = auto.fold_per_row(exe, g["a"], g["omega"], st)
-        steps = float(np.mean(r["steps_locus"]))
-    else:
-        r = auto.branch_per_point(exe, g["a"], g["omega"], st,
-                                  processes=cores if form == "auto_point_cores" else 1)
-        steps = float(np.mean(r["steps"]))
+    try:
+        if form == "auto_fold":
+            r = auto.fold_per_row(exe, g["a"], g["omega"], st)
+            steps = float(np.mean(r["steps_locus"]))
+        else:
+            r = auto.branch_per_point(exe, g["a"], g["omega"], st,
+                                      processes=cores if form == "auto_point_cores" else 1)
+            steps = float(np.mean(r["steps"]))
+    except RuntimeError as e:  # a run that failed or missed a point: no ratio for it
+        raise Disagreement(f"{LABELS[form].format(p=cores)}: {e}") from e
     ref = auto.closed(g["a"][:, None], g["omega"][None, :])
     n = len(g["a"])
     err = check_rel(f"{LABELS[form].format(p=cores)} {n}x{n}: eta_min vs the closed form",
@@ -113,7 +117,7 @@ def one_grid(n, exe, rounds, st, cores):
 
 def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None):
     sizes = sizes or ([16] if quick else [64, 256] if full else [64])
-    rounds = rounds or (2 if quick else 3)
+    rounds = rounds or (2 if quick else 3 if full else 5)
     try:
         tree = auto.locate(auto_src, log=lambda m: print(m, flush=True))
         exe = auto.model_exe(tree)
