@@ -98,6 +98,7 @@ MODEL = jp.Model("lorenz_cli", f, ("X", "Y", "Z"),
 '''
 
 
+@pytest.mark.slow
 def test_user_model_long_branch_with_default_settings(tmp_path, capsys):
     """A branch of arclength ~40 (Lorenz, rho from 2 to 30) reaches its end with the
     command line's defaults (the step bound scales with the range) and finds the Hopf point

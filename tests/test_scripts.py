@@ -14,7 +14,12 @@ SCRIPTS = {
 }
 
 
-@pytest.mark.parametrize("name", list(SCRIPTS))
+#: scripts whose --quick run takes a minute or more: checked with -m slow
+SLOW = {"custom_model", "throttle_sweep", "design_tradeoff"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
+                                  for n in SCRIPTS])
 def test_script_quick(name, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", [f"{name}.py", "--quick", "--out", str(tmp_path)])
     runpy.run_path(f"scripts/{name}.py", run_name="__main__")

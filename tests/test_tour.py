@@ -12,6 +12,7 @@ from jaxpursuit.models import ModelError
 TOUR = pathlib.Path(__file__).resolve().parents[1] / "docs" / "tour" / "dragrise.py"
 
 
+@pytest.mark.slow
 def test_user_model_file_engages_at_its_closed_form():
     model = jp.get_model(f"{TOUR}:MODEL")
     assert model.name == "dragrise" and jp.get_model(f"{TOUR}:MODEL") is model

@@ -117,6 +117,7 @@ def test_against_auto07p(branch3d):
     assert lp and float(lp[0]["eta"]) == pytest.approx(valid(branch3d)[0][-1], abs=1e-10)
 
 
+@pytest.mark.slow
 def test_vmap_equals_single():
     import jax
     import jax.numpy as jnp

@@ -32,6 +32,7 @@ def bnd():
     return reachable.boundary("paper3d", ("a", "omega"), range=(0.01, 3.0))
 
 
+@pytest.mark.slow
 def test_boundary_is_a_omega_equals_vmax(bnd):
     v = bnd.values
     assert bnd.limit == "thrust" and bnd.held == {"eta": 1.0}
@@ -46,6 +47,7 @@ def test_boundary_is_a_omega_equals_vmax(bnd):
     assert not bnd.events  # no codimension-two point on this boundary
 
 
+@pytest.mark.slow
 def test_boundary_agrees_with_the_sweep_heatmap(bnd, tmp_path):
     ds = jp.sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, **KW)
     feas = ds["feasible"].values
@@ -79,6 +81,7 @@ def test_sensitivity_closed_forms():
     assert rows["a"]["derivative"] == pytest.approx(2 * eta / 150.0, rel=1e-10)
 
 
+@pytest.mark.slow
 def test_gradients_vmap_over_a_grid():
     spec, _, _ = curves.locate_event("paper3d", None, "eta", 1e-3, 10.0,
                                      {"a": 150.0, "omega": 0.5})

@@ -92,6 +92,7 @@ def test_curve_ends_cleanly_at_the_domain_boundary(fold_curve):
     assert d.max() < 0.1 and len(d) > 30
 
 
+@pytest.mark.slow
 def test_hopf_curve_to_bogdanov_takens(hopf_curve):
     v = hopf_curve.values
     assert np.max(np.abs(v["x"] - 0.5)) < 1e-10
@@ -106,6 +107,7 @@ def test_hopf_curve_to_bogdanov_takens(hopf_curve):
     assert np.all(np.isnan(w[v["b2"] > 0.75 + 1e-9]))
 
 
+@pytest.mark.slow
 def test_generalized_hopf_and_lyapunov_coefficient():
     c = event_curve(BAUTIN, "hopf", ("b1", "b2"), start=-1.0, stop=1.0, at={"b2": -0.5},
                     range=(-1.0, 1.0))
@@ -142,6 +144,7 @@ ZERO_HOPF = jp.Model("zero_hopf_test", _zero_hopf_model, ("x", "y", "z"),
                      {"b1": jp.Param(0.0), "b2": jp.Param(1.0)}, guess=(0.0, 0.0, 1.0))
 
 
+@pytest.mark.slow
 def test_zero_hopf_on_the_hopf_curve():
     h = event_curve(ZERO_HOPF, "hopf", ("b1", "b2"), start=-1.0, stop=1.0, at={"b2": 1.0},
                     range=(-1.0, 2.0))

@@ -56,6 +56,7 @@ def test_paper_set_field_is_paper3d():
     assert float(c["C2"]) == pytest.approx(64776383 / 3023670000, rel=1e-14)
 
 
+@pytest.mark.slow
 def test_paper_set_branch_is_paper3d(paper_set_branch, branch3d):
     """The same branch point for point (paper3d from tests/conftest.py: eta 0.3 -> 1)."""
     b, r = paper_set_branch, branch3d
@@ -142,6 +143,7 @@ def test_closed_forms_are_consistent():
         limits.thrust_boundary(a, set_name="F18-SA")
 
 
+@pytest.mark.slow
 def test_sweep_eta_min_and_binding_labels(aero_sweeps):
     """eta_min to 1e-8 of the closed form at every engaging point, and the binding limit
     equal to the closed-form one at every grid point (boundaries to grid resolution)."""
@@ -168,6 +170,7 @@ def test_sweep_eta_min_and_binding_labels(aero_sweeps):
     assert GRID_W[rows[-1]] <= limits.omega_max() < GRID_W[rows[-1] + 1]
 
 
+@pytest.mark.slow
 def test_refined_boundaries_along_grid_lines(aero_sweeps):
     """Bisection between neighbouring sweep points of one grid line: the thrust limit
     (both roots of the quadratic) and the stall curve to 1e-8."""

@@ -99,6 +99,7 @@ def runs():
             "p18": {**f18, "eta": eta_f - 0.01}}
 
 
+@pytest.mark.slow
 def test_ensemble_reduces_to_the_papers_model(runs):
     e, ts = runs["e"], runs["ts"]
     p = runs["paper"]
@@ -109,6 +110,7 @@ def test_ensemble_reduces_to_the_papers_model(runs):
     np.testing.assert_allclose(y[:, 3], 0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_engagement_is_capture_within_a_radius(runs):
     """Above the saddle-node throttle the pursuer closes to the capture radius; below it
     it settles on the trailing deviated-pursuit equilibrium."""

@@ -4,7 +4,10 @@ docs/reference-values.md (it shares the sweep kernel of the aero_sweeps fixture)
 import runpy
 import sys
 
+import pytest
 
+
+@pytest.mark.slow
 def test_reachable_set_quick(tmp_path, monkeypatch, capsys, aero_sweeps):
     monkeypatch.setattr(sys, "argv", ["reachable_set.py", "--quick", "--out", str(tmp_path)])
     runpy.run_path("scripts/reachable_set.py", run_name="__main__")

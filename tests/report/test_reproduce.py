@@ -10,6 +10,8 @@ import csv
 import io
 import json
 import math
+import os
+import pathlib
 import re
 from types import SimpleNamespace
 
@@ -28,8 +30,24 @@ SQ5 = math.sqrt(5.0)
 PNGS = ("fig5a", "fig5b", "fig6", "fig7", "fig8", "fig9a", "fig9b", "fig10")
 
 
+# the whole paper recomputed (reproduce --quick, several minutes): a slow check
+pytestmark = pytest.mark.slow
+
+
+#: A finished ``jaxpursuit reproduce`` to check instead of running one: a folder with its
+#: outputs and ``stdout.log``, ``stderr.log`` and ``rc`` (CI keeps those of the README's
+#: first command, so the run a newcomer gets is the one checked).
+RUN_DIR = os.environ.get("JAXPURSUIT_TEST_REPRODUCE_RUN")
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
+    if RUN_DIR:
+        d = pathlib.Path(RUN_DIR)
+        return SimpleNamespace(rc=int((d / "rc").read_text()), out=d,
+                               S=json.loads((d / "summary.json").read_text()),
+                               log=(d / "stderr.log").read_text(),
+                               stdout=(d / "stdout.log").read_text())
     out = tmp_path_factory.mktemp("paper")
     err, std = io.StringIO(), io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):

@@ -93,6 +93,7 @@ def test_limiting_circle_radius_k_a_in_inertial_frame(ref):
     np.testing.assert_allclose(frame["pursuer"][1:], sol.y.T, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_status_codes_names_and_step_counts():
     x0 = np.array([
         [1.0, 0.0],    # k = 0.5: finishes

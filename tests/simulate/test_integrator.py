@@ -41,6 +41,7 @@ def test_same_steps_and_states_as_diffeqsolve():
         np.testing.assert_allclose(np.asarray(e.x_final[i]), np.asarray(y), rtol=0, atol=1e-13)
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_lanes_or_refill_order():
     # 40 lanes: 20 distinct starts, each twice, so that many end in the same iteration and
     # some wait a turn to be retired (more than 8 per iteration)
