@@ -1,15 +1,21 @@
 """Shared fixtures: branches computed once per session (each distinct problem compiles once)."""
 
+import atexit
 import math
 import os
+import shutil
 import tempfile
 
 # Hermetic tests: a compilation cache of this test session only (never the user's
 # ~/.cache), shared with the subprocesses the tests start, so a program they compile again
 # (a sweep worker, a script) is loaded rather than recompiled. Set before jaxpursuit is
 # imported, which reads it.
-os.environ.setdefault("JAXPURSUIT_CACHE", tempfile.mkdtemp(prefix="jaxpursuit-test-xla-"))
+if "JAXPURSUIT_CACHE" not in os.environ:
+    _CACHE = tempfile.mkdtemp(prefix="jaxpursuit-test-xla-")
+    os.environ["JAXPURSUIT_CACHE"] = _CACHE
+    atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)  # by the process that made it
 
+import jax  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
@@ -20,6 +26,15 @@ SQ5 = math.sqrt(5.0)
 C1 = 249088 / 7559175
 C2 = 64776383 / 3023670000
 ETA_E = 9253769 / 14233600
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Free the programs a test module compiled when it ends (they are kept on disk in the
+    session's cache, so a later module that needs one again loads it instead of compiling
+    it): the suite's memory stays that of one module, not of all of them."""
+    yield
+    jax.clear_caches()
 
 
 def valid(b):

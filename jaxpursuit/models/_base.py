@@ -360,6 +360,13 @@ class Model:
         wrapped = x - safe * jnp.ceil(x / safe - 0.5)
         return jnp.where(P > 0, wrapped, x)
 
+    def continue_from(self, x, ref) -> jnp.ndarray:
+        """``x`` with each periodic state moved by whole periods to lie within half a
+        period of ``ref``: a wrapped end state joined continuously onto a trajectory
+        whose last point is ``ref``."""
+        x, ref = jnp.asarray(x), jnp.asarray(ref)
+        return ref + self.wrap(x - ref) if self.periodic else x
+
     def state_vector(self, x) -> jnp.ndarray:
         """A state given as a sequence or a name -> value mapping, as a float64 vector
         (a mapping of arrays broadcasts to a batch of shape ``(..., n)``)."""

@@ -162,6 +162,8 @@ def simulate(
     tf, xf = float(e.t_final[0]), np.asarray(e.x_final[0])
     fwd = t1 >= t0
     keep = np.all(np.isfinite(ys), axis=1) & ((ts < tf) if fwd else (ts > tf))
+    if keep.any():  # the history stays continuous in its periodic states, like ys
+        xf = np.asarray(model.continue_from(xf, ys[np.flatnonzero(keep)[-1]]))
     # evaluate on the fixed-shape grid (save times + stop point): one compile per shape
     t_all = np.concatenate([ts, [tf]])
     x_all = np.concatenate([np.where(np.isfinite(ys), ys, xf), xf[None, :]], axis=0)

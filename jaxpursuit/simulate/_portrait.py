@@ -239,7 +239,8 @@ def portrait_data(
         xf = np.asarray(e.x_final)
         for lane in range(len(e)):
             y = ys[lane][np.all(np.isfinite(ys[lane]), axis=1)]
-            y = np.concatenate([y, xf[lane][None]], axis=0)[:, [ix, iy]]
+            end = xf[lane] if len(y) == 0 else np.asarray(model.continue_from(xf[lane], y[-1]))
+            y = np.concatenate([y, end[None]], axis=0)[:, [ix, iy]]
             if len(y) > 1:
                 trajs.append(y)
                 dirs.append(int(sign))

@@ -38,7 +38,9 @@ def test_same_steps_and_states_as_diffeqsolve():
         y, n, nr = ref(jnp.asarray(x0), first.t_final[i])
         assert int(e.num_steps[i]) == int(n)
         assert int(e.num_rejected[i]) == int(nr)
-        np.testing.assert_allclose(np.asarray(e.x_final[i]), np.asarray(y), rtol=0, atol=1e-13)
+        # (the ensemble's final phi is wrapped into (-pi, pi]; diffeqsolve's is not)
+        np.testing.assert_allclose(np.asarray(e.x_final[i]), np.asarray(m.wrap(y)), rtol=0,
+                                   atol=1e-13)
 
 
 @pytest.mark.slow
