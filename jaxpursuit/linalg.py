@@ -213,12 +213,30 @@ def _polish(lam, c2, c1, c0, steps=2):
     def p(x):
         return ((x + c2) * x + c1) * x + c0
 
+    f = p(lam)
     for _ in range(steps):
         fp = (3.0 * lam + 2.0 * c2) * lam + c1
-        new = lam - p(lam) / jnp.where(fp != 0, fp, 1.0)
-        lam = jnp.where((fp != 0) & jnp.isfinite(new) & (jnp.abs(p(new)) <= jnp.abs(p(lam))),
-                        new, lam)
+        new = lam - f / jnp.where(fp != 0, fp, 1.0)
+        f_new = p(new)
+        keep = (fp != 0) & jnp.isfinite(new) & (jnp.abs(f_new) <= jnp.abs(f))
+        lam, f = jnp.where(keep, new, lam), jnp.where(keep, f_new, f)
     return lam
+
+
+def _decoupled3(J):
+    """A decoupled state of a 3x3 matrix: row or column ``i`` zero off the diagonal (exactly,
+    as a model's Jacobian has where an equation or a state does not couple). Returns
+    ``(found, (J_ii, a, b, c, d))`` with ``[[a, b], [c, d]]`` the block without ``i`` (the
+    first such ``i``); ``J_ii`` is then an eigenvalue and the block has the other two."""
+    found = jnp.zeros((), bool)
+    out = None
+    for i in reversed(range(3)):
+        j, k = [m for m in range(3) if m != i]
+        dec = (((J[i, j] == 0) & (J[i, k] == 0)) | ((J[j, i] == 0) & (J[k, i] == 0)))
+        ent = (J[i, i], J[j, j], J[j, k], J[k, j], J[k, k])
+        out = ent if out is None else tuple(jnp.where(dec, x, y) for x, y in zip(ent, out))
+        found = found | dec
+    return found, out
 
 
 def _sort(lams):
@@ -269,13 +287,9 @@ def eigvals(J):
         bq = c2 + l1
         cq = c1 + l1 * bq
         l2, l3 = _quadratic_roots(bq, cq)
-        lams = [l1 + 0j, l2, l3]
-        for i in reversed(range(3)):  # the first decoupled state, if any
-            j, k = [m for m in range(3) if m != i]
-            dec = (((J[i, j] == 0) & (J[i, k] == 0)) | ((J[j, i] == 0) & (J[k, i] == 0)))
-            a, b, c, d = J[j, j], J[j, k], J[k, j], J[k, k]
-            b2, b3 = _quadratic_roots(-(a + d), a * d - b * c, (a - d) ** 2 + 4.0 * b * c)
-            lams = [jnp.where(dec, x, y) for x, y in zip((J[i, i] + 0j, b2, b3), lams)]
+        dec, (lii, a, b, c, d) = _decoupled3(J)
+        b2, b3 = _quadratic_roots(-(a + d), a * d - b * c, (a - d) ** 2 + 4.0 * b * c)
+        lams = [jnp.where(dec, x, y) for x, y in zip((lii + 0j, b2, b3), (l1 + 0j, l2, l3))]
         return _sort(lams)
     lam = jnp.linalg.eigvals(J)
     order = jnp.lexsort((-lam.imag, -lam.real))
@@ -348,67 +362,38 @@ def _disc2(a, b, c, d):
     return val, err
 
 
-def _pair_test3(J):
-    """:func:`pair_test` for ``n = 3``."""
-    # a decoupled state (row or column i zero off the diagonal, exactly, as a model's
-    # Jacobian has where an equation or a state does not couple): J_ii is an eigenvalue
-    # and the other two are those of the 2x2 block without i, whose discriminant is exact
-    # to rounding even where J_ii meets them (a triple eigenvalue is ill-conditioned
-    # through the characteristic polynomial: roots to eps^(1/3))
-    red_val, red_err, red = jnp.inf, jnp.zeros((), J.dtype), jnp.zeros((), bool)
-    for i in range(3):
-        j, k = [m for m in range(3) if m != i]
-        dec = (((J[i, j] == 0) & (J[i, k] == 0)) | ((J[j, i] == 0) & (J[k, i] == 0)))
-        v, e = _disc2(J[j, j], J[j, k], J[k, j], J[k, k])
-        take = dec & (v < red_val)
-        red_val = jnp.where(take, v, red_val)
-        red_err = jnp.where(take, e, red_err)
-        red = red | dec
-    # otherwise the characteristic polynomial: the factor left by a real root l has the
-    # discriminant d(l) = c2^2 - 2 c2 l - 3 l^2 - 4 c1 (the squared difference of the other
-    # two roots). One real root: it is that root (negative: the complex pair). Three: the
-    # smallest of the three (the closest pair, the one that meets where a pair is born)
-    c2, c1, c0 = char_poly(J)
-    l1 = _cubic_real_root(c2, c1, c0)
-    bq = c2 + l1
-    cq = c1 + l1 * bq
-
-    def dq(lam):
-        return c2 * c2 - 2.0 * c2 * lam - 3.0 * lam * lam - 4.0 * c1
-
-    d1 = dq(l1)
-    sq = jnp.sqrt(jnp.maximum(d1, 0.0))
-    sgn = jnp.where(bq >= 0, 1.0, -1.0)
-    q = -0.5 * (bq + sgn * sq)
-    q_safe = jnp.where(q == 0, 1.0, q)
-    l2 = _polish(jnp.where(q == 0, 0.5 * sq, q), c2, c1, c0)
-    l3 = _polish(jnp.where(q == 0, -0.5 * sq, cq / q_safe), c2, c1, c0)
-    d2, d3 = dq(l2), dq(l3)
-    three = d1 >= 0
-    val, lam = d1, l1
-    for dk, lk in ((d2, l2), (d3, l3)):
-        take = three & (dk < val)
-        val, lam = jnp.where(take, dk, val), jnp.where(take, lk, lam)
-    # rounding error: of p(l) (coefficients included), hence of the root l (first order
-    # at a simple root, square / cube root at a double / triple one), then of d(l)
-    a = jnp.abs(J)
-    A2 = a[0, 0] + a[1, 1] + a[2, 2]
-    A1 = (a[0, 0] * a[1, 1] + a[0, 1] * a[1, 0] + a[0, 0] * a[2, 2] + a[0, 2] * a[2, 0]
-          + a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
-    A0 = (a[0, 0] * (a[1, 1] * a[2, 2] + a[1, 2] * a[2, 1])
-          + a[0, 1] * (a[1, 0] * a[2, 2] + a[1, 2] * a[2, 0])
-          + a[0, 2] * (a[1, 0] * a[2, 1] + a[1, 1] * a[2, 0]))
-    al = jnp.abs(lam)
-    e_p = 16.0 * _U * (al ** 3 + A2 * al * al + A1 * al + A0)
-    p1 = jnp.abs((3.0 * lam + 2.0 * c2) * lam + c1)
-    p2 = jnp.abs(3.0 * lam + c2)
+def _pair_test3(J, lam):
+    """:func:`pair_test` for ``n = 3`` from the eigenvalues ``lam`` of :func:`eigvals`
+    (sorted by decreasing real part; exact zero imaginary parts for real ones)."""
+    # one complex pair: -(2 Im)^2, the discriminant of its quadratic factor. Three real:
+    # the smallest squared difference of two of them (neighbours in the sorted order: the
+    # closest pair, the one that meets where a pair is born). With a decoupled state the
+    # eigenvalues are J_ii and the 2x2 block's (see eigvals), exact to rounding even where
+    # J_ii meets the block's (a triple eigenvalue through the characteristic polynomial:
+    # roots to eps^(1/3)), and the test is the block's discriminant (smooth through the
+    # change, for the refinement)
+    re, im = jnp.real(lam), jnp.imag(lam)
+    cplx = jnp.any(im != 0)
+    g01, g12 = (re[0] - re[1]) ** 2, (re[1] - re[2]) ** 2
+    val = jnp.where(cplx, -4.0 * jnp.max(im) ** 2, jnp.minimum(g01, g12))
+    # the eigenvalue outside that pair
+    sep = jnp.where(cplx, re[jnp.argmin(jnp.abs(im))], jnp.where(g01 <= g12, re[2], re[0]))
+    # rounding error. Decoupled: the block's discriminant. Otherwise: of p(sep) (the
+    # coefficients included), hence of the root (first order at a simple root, square /
+    # cube root at a double / triple one), then of the pair's discriminant
+    # c2^2 - 2 c2 sep - 3 sep^2 - 4 c1 as a function of it
+    red, (_, a, b, c, d) = _decoupled3(J)
+    val_red, err_red = _disc2(a, b, c, d)
+    c2, c1, _ = char_poly(J)
+    nrm = jnp.sum(jnp.abs(J))
+    al = jnp.abs(sep)
+    e_p = 32.0 * _U * (nrm + al) ** 3
     tiny = jnp.finfo(J.dtype).tiny
-    dl = jnp.minimum(jnp.minimum(e_p / jnp.maximum(p1, tiny),
-                                 jnp.sqrt(e_p / jnp.maximum(p2, tiny))), jnp.cbrt(e_p))
-    err = (jnp.abs(2.0 * c2 + 6.0 * lam) * dl + 3.0 * dl * dl
-           + 8.0 * _U * (c2 * c2 + 2.0 * jnp.abs(c2 * lam) + 3.0 * al * al + 4.0 * jnp.abs(c1)
-                         + 2.0 * (jnp.abs(c2) + al) * A2 + 4.0 * A1))
-    return jnp.where(red, red_val, val), jnp.where(red, red_err, err)
+    p1 = jnp.maximum(jnp.abs((3.0 * sep + 2.0 * c2) * sep + c1), tiny)
+    p2 = jnp.maximum(jnp.abs(3.0 * sep + c2), tiny)
+    dl = jnp.minimum(jnp.minimum(e_p / p1, jnp.sqrt(e_p / p2)), jnp.cbrt(e_p))
+    err = jnp.abs(2.0 * c2 + 6.0 * sep) * dl + 3.0 * dl * dl + 32.0 * _U * (nrm + al) ** 2
+    return jnp.where(red, val_red, val), jnp.where(red, err_red, err)
 
 
 def complex_pairs(lam, rtol: float = 1e-10):
@@ -441,18 +426,18 @@ def pair_test(J, lam=None, pairs=None, rtol: float = 1e-10):
     alone.
 
     - ``n = 2``: the discriminant ``(a - d)^2 + 4 b c``.
-    - ``n = 3``: with a decoupled state (row or column ``i`` of ``J`` zero off the
-      diagonal) the discriminant of the 2x2 block without ``i``, exact to rounding where
-      ``J_ii`` meets the pair; otherwise the discriminant of the quadratic factor left by
-      the real root (one real root), or the smallest of those of the three factors (three
-      real roots), from the characteristic polynomial.
+    - ``n = 3``: ``-(2 Im)^2`` of the pair, else the smallest squared difference of two
+      real eigenvalues; with a decoupled state (row or column ``i`` of ``J`` zero off the
+      diagonal) the eigenvalues are ``J_ii`` and the 2x2 block's (:func:`eigvals`), so
+      the test is that block's discriminant, exact to rounding where ``J_ii`` meets the
+      pair.
     - ``n > 3``: from the eigenvalues ``lam``: ``-(2 Im)^2`` of the ``pairs``-th pair by
       decreasing imaginary part where there are that many, else the squared smallest gap
       between real eigenvalues.
 
     Arguments:
         J: ``(n, n)`` real matrix (a Jacobian).
-        lam: its eigenvalues (``n > 3`` only; default :func:`eigvals` of ``J``).
+        lam: its eigenvalues as :func:`eigvals` gives them (default: computed).
         pairs: the number of pairs on the complex side (``n > 3`` only; default all of
             ``lam``'s).
         rtol: the relative size of an imaginary part that counts as complex (``n > 3``).
@@ -466,9 +451,9 @@ def pair_test(J, lam=None, pairs=None, rtol: float = 1e-10):
         return jnp.ones((), J.dtype), jnp.zeros((), J.dtype)
     if n == 2:
         return _disc2(J[0, 0], J[0, 1], J[1, 0], J[1, 1])
-    if n == 3:
-        return _pair_test3(J)
     lam = eigvals(J) if lam is None else lam
+    if n == 3:
+        return _pair_test3(J, lam)
     m = complex_pairs(lam, rtol) if pairs is None else jnp.asarray(pairs, jnp.int32)
     im, re = jnp.imag(lam), jnp.real(lam)
     scale = _eig_scale(lam)

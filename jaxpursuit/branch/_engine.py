@@ -192,7 +192,7 @@ class _Ctx:
         """The per-point type column: the test itself for ``n <= 3`` (one pair at most: its
         sign is the count), the number of complex pairs for ``n > 3``."""
         if self.n <= 3:
-            return self.type_test(J)[0]
+            return self.type_test(J, lam)[0]
         return complex_pairs(lam, self.s.hyperbolic_rtol).astype(jnp.float64)
 
     def point(self, u, t, A, bp):
@@ -322,23 +322,32 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
     return v, t, converged, it, fv
 
 
-def _type_certified(ctx, v, t, u0, t0, u1, pairs):
-    """Whether a refined type change is certain: the type test has opposite signs at
-    ``v -+ h t``, each larger than its rounding-error bound, with ``h`` the larger of four
-    refinement tolerances and ``1e-8`` (relative). Where rounding hides the sign over a
-    wider interval (zeros that coincide or nearly so, a test that vanishes to higher
-    order) the point is not separated from its neighbours and the event is reported with
-    ``converged = false`` and its bracket."""
+def _event_jacobians(ctx, v, t, u0, t0, u1):
+    """The original field's Jacobian at a refined event ``v`` and at ``v -+ h t``, with
+    ``h`` the larger of four refinement tolerances and ``1e-8`` (relative to the bracket),
+    as one batch (see :func:`_type_certified`)."""
     s1 = jnp.dot(t0, u1 - u0)
     s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
     h = jnp.maximum(4.0 * ctx.s.refine_tol, 1e-8) * (1.0 + jnp.abs(s1))
 
-    def side(w):
+    def jac(w):
         _, A = value_and_jacobian(ctx.F, w)
-        J = ctx.jac_orig(w, A)
-        return ctx.type_test(J, eigvals(J) if ctx.n > 3 else None, pairs)
+        return ctx.jac_orig(w, A)
 
-    val, err = jax.vmap(side)(jnp.stack([v - h * t, v + h * t]))
+    return jax.vmap(jac)(jnp.stack([v, v - h * t, v + h * t]))
+
+
+def _type_certified(ctx, Js, pairs):
+    """Whether a refined type change is certain: the type test has opposite signs at
+    ``v -+ h t`` (the Jacobians ``Js[1:]`` of :func:`_event_jacobians`), each larger than
+    its rounding-error bound. Where rounding hides the sign over a wider interval (zeros
+    that coincide or nearly so, a test that vanishes to higher order) the point is not
+    separated from its neighbours and the event is reported with ``converged = false``
+    and its bracket."""
+    def side(J):
+        return ctx.type_test(J, eigvals(J) if ctx.n > 2 else None, pairs)
+
+    val, err = jax.vmap(side)(Js[1:])
     if ctx.n <= 3:  # the test is shifted by err: certain complex below 0, real above 2 err
         val = val - err
     return (val[0] * val[1] < 0) & jnp.all(jnp.abs(val) > err)
@@ -603,11 +612,12 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             _, A = value_and_jacobian(c.F, v)
         if tests & {"crit", "type"}:
             J = c.jac_orig(v, A)
+            lam = eigvals(J)
         if "crit" in tests:
-            re = jnp.real(eigvals(J))
+            re = jnp.real(lam)
             out["crit"] = re[jnp.argmin(jnp.abs(re))]
         if "type" in tests:
-            out["type"] = c.type_test(J, eigvals(J) if n > 3 else None, ref)[0]
+            out["type"] = c.type_test(J, lam, ref)[0]
         if "dom" in tests:
             out["dom"] = c.domain(v)
         jl0 = jnp.maximum(jl, 0)
@@ -656,8 +666,10 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
                 ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
                 type_det[d] & (model.n > 3), st.refine_iters)
             if "type" in tests:
-                conv = conv & (~type_det[d] | _type_certified(ctx, v, t, u0, t0, u1, ref))
-            if prob.spectral:
+                Js = _event_jacobians(ctx, v, t, u0, t0, u1)
+                conv = conv & (~type_det[d] | _type_certified(ctx, Js, ref))
+                lam = eigvals(Js[0])
+            elif prob.spectral:
                 _, A = value_and_jacobian(ctx.F, v)
                 lam = eigvals(ctx.jac_orig(v, A))
             else:
