@@ -120,10 +120,39 @@ def _start_expr(model, text: str, fixed: dict, pts: dict):
     return np.asarray(eval(code, {"__builtins__": {}}, {**_FUNCS, **env}), np.float64)
 
 
+def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, factor, lower):
+    """Lanes that could not start (no equilibrium at the start value: with ``start <
+    stop`` the answer may lie below it, e.g. a pursuer already faster than a slow target)
+    are continued once more from ``start * factor``; their results replace the failed
+    ones in ``res`` (in place). Returns the start value each lane used."""
+    if not factor:
+        return starts
+    failed = np.flatnonzero(res["status"] == STATUS.index("start_failed"))
+    lo = starts[failed] * factor
+    ok = (starts[failed] < stop) & (lo > lower)
+    failed, lo = failed[ok], lo[ok]
+    if len(failed) == 0:
+        return starts
+
+    def again(vals):
+        vals = dict(vals)
+        s0 = vals.pop(_START)
+        return _chunk(static, vals, fixed_a, s0, jnp.asarray(stop, jnp.float64), settings)
+
+    redo = run_chunked(again, {**{k: v[failed] for k, v in pts.items()}, _START: lo},
+                       min(chunk, len(failed)), progress=False, jit=False)
+    for k, v in redo.items():
+        res[k][failed] = v
+    starts = starts.copy()
+    starts[failed] = lo
+    return starts
+
+
 def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
           record=None, engage: str | None = None, available: float = 1.0,
           chunk: int = 4096, out=None, resume: bool = False, progress=True,
-          settings: Settings | None = None, through_singular: bool = False):
+          settings: Settings | None = None, through_singular: bool = False,
+          restart: float | None = 1e-3):
     """Continue ``param`` from ``start`` to ``stop`` at every point of ``grid``.
 
     Arguments:
@@ -151,6 +180,11 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         settings: continuation :class:`Settings` (default: ``max_steps=64, ds=0.05,
             ds_max=0.1, refine_tol=1e-11``, enough event slots for the levels and recorded
             values: long steps, events refined to 1e-11 relative).
+        restart: a grid point whose branch cannot start (no equilibrium at ``start`` —
+            with ``start < stop`` its answer may lie below the start, as for a target so
+            slow that the pursuer outruns it at the start throttle) is continued once
+            more from ``start * restart`` (``None``: no second try). The start each point
+            used is the variable ``{param}_start``.
 
     Returns:
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
@@ -236,6 +270,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False)
     if res is None:  # one of several processes, not the first: process 0 writes the dataset
         return None
+    starts = start_vals if per_lane else np.full(grid.size, start_f)
+    starts = _restart_below(static, res, pts, starts, stop_f, fixed_a, settings, chunk,
+                            restart, model.params[param].lower)
 
     shape, dims = grid.shape, grid.names
     pname = param
@@ -287,6 +324,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         "status": (dims, status.astype(np.int32),
                    {"long_name": "branch status", "flag_values": " ".join(
                        str(i) for i in range(len(STATUS))), "flag_meanings": " ".join(STATUS)}),
+        f"{pname}_start": (dims, starts.reshape(shape), {
+            "units": model.params[param].unit, "long_name": f"{param} the branch started from "
+            f"(lower than the start where none existed there, see restart)"}),
     }
     cds = dict(coords)
     if rec:

@@ -70,16 +70,25 @@ def test_recorded_equilibria(ds):
         assert np.all(ds["n_unstable"].isel(eta_rec=j).values[ok] == 0)
 
 
+@pytest.mark.slow
 def test_failed_lanes_only_in_their_own_cells(ds):
     """omega = 1e-4: at the start throttle the pursuer is already faster than the target
-    (no equilibrium), so those lanes fail to start; they are flagged and NaN, and the
-    other lanes of the same chunk are the fixture's values bit for bit."""
+    (no equilibrium), so those lanes cannot start. They are continued again from 1e-3
+    times the start: at a = 224 m that finds the engagement (eta_min = 3.3e-8, the closed
+    form); at a = 20 m (eta_min = 2.6e-10) it still cannot start, and that lane is flagged
+    and NaN. The other lanes of the same chunk are the fixture's values bit for bit."""
     ia, iw = [0, 5], [3, 6]
     bad = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[ia], "omega": [1e-4, W[3], W[6]]}, **KW)
     st = bad["status"].values
-    assert np.all(st[:, 0] == jp.STATUS.index("start_failed"))
-    assert np.all(np.isnan(bad["eta_min"].values[:, 0]))
-    assert np.all(bad["feasible"].values[:, 0] == -1)
+    assert st[0, 0] == jp.STATUS.index("start_failed")
+    assert np.isnan(bad["eta_min"].values[0, 0]) and bad["feasible"].values[0, 0] == -1
+    assert bad["eta_start"].values[0, 0] == pytest.approx(1e-8)
+    assert bad["eta_min"].values[1, 0] == pytest.approx(eta_closed(A[5], 1e-4), rel=1e-8)
+    assert bad["feasible"].values[1, 0] == 1 and bad["eta_start"].values[1, 0] == 1e-8
+    assert np.all(bad["eta_start"].values[:, 1:] == 1e-5)
+    no_restart = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[ia], "omega": [1e-4]},
+                       restart=None, **KW)
+    assert np.all(no_restart["status"].values == jp.STATUS.index("start_failed"))
     ref = ds.isel(a=ia, omega=iw)
     for name in ("eta_min", "feasible", "eta_focus_node", "status", "n_steps", "k"):
         assert np.array_equal(bad[name].values[:, 1:], ref[name].values, equal_nan=True), name
@@ -119,6 +128,7 @@ def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
                                   equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_two_devices_same_dataset(tmp_path, ds):
     script = tmp_path / "run.py"
     out = tmp_path / "two.nc"
