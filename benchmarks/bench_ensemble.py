@@ -3,7 +3,7 @@ compiled ``jax.vmap`` over ``diffrax.diffeqsolve``) against a ``scipy.integrate.
 loop (on a subset, extrapolated) and, when installed, a compiled per-trajectory baseline
 (``numbalsoda`` DOP853 in a numba ``prange`` loop).
 
-Cases (as in issue 4): the 2-D model at k = 0.5 / 0.95 to psi = 50, the 3-D model at
+Cases: the 2-D model at k = 0.5 / 0.95 to psi = 50, the 3-D model at
 eta = 0.6 / 0.7 to psi = 300, all with the capture event, rtol 1e-8, 200 save points.
 Before any ratio is printed, final states of a subset are checked against solve_ivp; a
 disagreement prints FAIL and the script exits with status 2. numbalsoda does not build on
@@ -238,7 +238,7 @@ def bench_case(name, case, sizes, subset, rtol, atol, n_save, solver, workers, a
 def accuracy_matched(name, N=10000, subset=60):
     """Per-trajectory time against the error actually reached (final states of a subset
     against solve_ivp DOP853 at rtol 1e-13), for the ensemble (Tsit5, Dopri8) and
-    numbalsoda at several tolerances: the comparison "at the same accuracy" of issue #4.
+    numbalsoda at several tolerances: the comparison at the same accuracy.
     Returns rows (method, rtol, us per trajectory, max error); numbalsoda rows only when
     it is installed."""
     import jax

@@ -1,4 +1,4 @@
-"""Scaling of a sweep from 1 to 2 processes (issue #10), and a cost model for N hosts.
+"""Scaling of a sweep from 1 to 2 processes, and a cost model for N hosts.
 
     python -m benchmarks.bench_processes [--n 256] [--chunk 4096] [--json FILE]
 

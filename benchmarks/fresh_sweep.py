@@ -2,8 +2,8 @@
 
     python -m benchmarks.fresh_sweep [N]      (N x N grid, default 256)
 
-Issue #3's target "256 x 256 including compilation in under 15 s" is about this number
-(run it in a new process; the library does not use the persistent compilation cache).
+What a user waits for on a first call of the 256 x 256 sweep, compilation included (run it
+in a new process; the benchmark suite turns the persistent compilation cache off).
 The result is checked against the closed form before anything is printed.
 """
 
