@@ -313,7 +313,10 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
         factor = jnp.clip(factor, jnp.where(accepted, 1.0, fmin),
                           jnp.where(accepted, fmax, safety))
         h_new = hu * factor
-        failed = run & ~accepted & (h_new < 1e-14 * jnp.maximum(1.0, jnp.abs(t)))
+        # a lane fails when its step size collapses, or at once when the field at its
+        # current (accepted) state is not finite: no step from there can succeed
+        dead = ~jnp.all(jnp.isfinite(s["f0"]), axis=0)
+        failed = run & ~accepted & ((h_new < 1e-14 * jnp.maximum(1.0, jnp.abs(t))) | dead)
         steps = s["steps"] + run
         ok = run & accepted
 
