@@ -29,3 +29,18 @@ def test_progress_disabled_prints_nothing():
     p.update(5)
     p.close()
     assert out.getvalue() == ""
+
+
+def test_ensemble_reports_its_chunks(capsys):
+    import numpy as np
+
+    from jaxpursuit import simulate as sim
+
+    e = sim.ensemble("paper2d", np.array([[0.9, 0.4]] * 6), params={"k": 0.5}, t1=1.0,
+                     chunk_size=2, workers=1, progress=True)
+    assert e.status_names == ["finished"] * 6
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("[ensemble paper2d] 6 trajectories: compiling")
+    assert [ln.split("]")[1].split(",")[0].strip() for ln in err[1:4]] == [
+        "2/6 trajectories", "4/6 trajectories", "6/6 trajectories"]
+    assert err[-1].startswith("[ensemble paper2d] done: 6 trajectories in ")

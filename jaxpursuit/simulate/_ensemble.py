@@ -5,6 +5,7 @@ and per-lane status and statistics."""
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -15,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._progress import Progress
 from ..models import Model, ModelError, get_model
 from ._events import (
     CAPTURED,
@@ -297,6 +299,7 @@ def ensemble(
     workers: int | None = None,
     root_tol: float = 1e-12,
     lanes: int | None = None,
+    progress: bool = False,
 ) -> Ensemble:
     """Integrate a model from a batch of initial conditions (and parameter values) at once.
 
@@ -339,6 +342,8 @@ def ensemble(
         lanes: how many trajectories of a chunk are integrated side by side; a lane whose
             trajectory ends takes the next one of the chunk at once (default
             :func:`default_lanes`: a few hundred on a CPU, thousands on an accelerator).
+        progress: report the finished trajectories on stderr after each chunk (a bar on a
+            terminal; rates measured after the first chunk, which includes compilation).
 
     Returns:
         an :class:`Ensemble` with save-time states, final states, per-lane status, event
@@ -428,7 +433,13 @@ def ensemble(
                      jnp.int32(stop - start), t0_, t1_, ts, rtol_, atol_, rt_)
         out = jax.block_until_ready(out)
         work = int(out.pop("work"))
+        with lock:
+            done[0] += stop - start
+            bar.update(done[0])
         return jax.tree.map(lambda a: a[: stop - start], out), work
+
+    bar = Progress(f"ensemble {model.name}", N, unit="trajectories", enabled=progress)
+    lock, done = threading.Lock(), [0]
 
     starts = range(0, N, chunk)
     if workers > 1 and len(starts) > 1:
@@ -438,6 +449,7 @@ def ensemble(
             parts = list(pool.map(solve_chunk, starts))
     else:
         parts = [solve_chunk(s) for s in starts]
+    bar.close()
     work = sum(w for _, w in parts)
     parts = [o for o, _ in parts]
     out = parts[0] if len(parts) == 1 else jax.tree.map(lambda *a: jnp.concatenate(a), *parts)
