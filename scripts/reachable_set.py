@@ -25,8 +25,9 @@ import pathlib
 import numpy as np
 
 from jaxpursuit.models import aero
-from jaxpursuit.plot.aero import reachable_set_figure, reachable_sets
+from jaxpursuit.plot.aero import reachable_set_figure
 from jaxpursuit.reachable import limits
+from jaxpursuit.reachable.aircraft import reachable_sets
 
 # docs/reference-values.md: eta_min at (1000 m, 0.1 rad/s), F18-SA
 ORACLE_F18_1000 = 0.68683838

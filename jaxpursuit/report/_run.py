@@ -218,10 +218,13 @@ def _stages(out: Path, S: dict, prog: _Progress, res: dict, consts: dict) -> Non
 
     with prog.stage("reachable-aircraft") as st:
         # the paper's open question for the real aircraft: drag polar, stall, structure
-        from ..plot.aero import reproduce_reachable_set
+        from ..plot.aero import reachable_set_figure
+        from ..reachable.aircraft import figure_grid, reachable_sets
 
         try:
-            ra = reproduce_reachable_set(out, quick=S["quick"])
+            a, w, sets = figure_grid(quick=S["quick"])
+            ra = {"datasets": reachable_sets(a, w, sets=sets, out_dir=out, chunk=128)}
+            reachable_set_figure(ra["datasets"], out / "reachable_set.png")
             counts = {name: int((d["feasible"].values == 1).sum())
                       for name, d in ra["datasets"].items()}
             S["reachable_real_aircraft"] = {

@@ -1,6 +1,6 @@
 """Shared fixtures for the models beyond the paper: each compiled computation runs once.
 
-Compilations here: the 8-lane engagement batch of :func:`jaxpursuit.plot.aero.engagement`
+Compilations here: the 8-lane engagement batch of :func:`jaxpursuit.reachable.aircraft.engagement`
 (oracle points, the paper-set branch, refined boundaries), one sweep kernel shared by the
 three parameter sets, and the paper3d branch of ``tests/conftest.py``.
 """
@@ -14,8 +14,7 @@ import jaxpursuit as jp
 import jaxpursuit.models.aero as aero
 import jaxpursuit.models.guidance  # noqa: F401  (registers deviated, pronav)
 import jaxpursuit.models.heading  # noqa: F401  (registers turnlimited)
-from jaxpursuit.plot import aero as plot_aero
-from jaxpursuit.reachable import limits
+from jaxpursuit.reachable import aircraft, limits
 
 # docs/reference-values.md, "Steady engagement on the target's circle": eta_min of the steady
 # engagement at (1000 m, 0.1 rad/s)
@@ -34,9 +33,9 @@ def oracle_points():
     out = {}
     for s in SETS:
         if s == "paper":
-            out[s] = plot_aero.engagement([1000.0, 100.0], [0.1, 1.0], s, branches=True)
+            out[s] = aircraft.engagement([1000.0, 100.0], [0.1, 1.0], s, branches=True)
         else:
-            out[s] = plot_aero.engagement([1000.0, 100.0], [0.1, 1.0], s, start=[2.0, 100.0],
+            out[s] = aircraft.engagement([1000.0, 100.0], [0.1, 1.0], s, start=[2.0, 100.0],
                                           stop=0.0, ds_max=[0.2, 1.0], branches=True)
     return out
 
@@ -45,7 +44,7 @@ def oracle_points():
 def paper_set_branch():
     """aero3d with the paper set, (100 m, 1 rad/s), eta from 0.3 to engagement with the
     default settings of tests/conftest.py's branch3d."""
-    e = plot_aero.engagement(100.0, 1.0, "paper", start=0.3, stop=1.0, ds_max=0.05,
+    e = aircraft.engagement(100.0, 1.0, "paper", start=0.3, stop=1.0, ds_max=0.05,
                              branches=True)
     return e["branches"][0]
 
@@ -53,7 +52,7 @@ def paper_set_branch():
 @pytest.fixture(scope="session")
 def aero_sweeps():
     """Sweeps of aero3d over GRID_A x GRID_W for the three sets (one compiled kernel)."""
-    return plot_aero.reachable_sets(GRID_A, GRID_W, sets=SETS, chunk=128)
+    return aircraft.reachable_sets(GRID_A, GRID_W, sets=SETS, chunk=128)
 
 
 def closed_labels(set_name, a, w, available=1.0):

@@ -12,8 +12,7 @@ import pytest
 
 import jaxpursuit as jp
 import jaxpursuit.models.aero as aero
-from jaxpursuit.plot import aero as plot_aero
-from jaxpursuit.reachable import limits
+from jaxpursuit.reachable import aircraft, limits
 
 from .conftest import ETA_1000, GRID_A, GRID_W, SETS, closed_labels
 
@@ -194,11 +193,11 @@ def test_refined_boundaries_along_grid_lines(aero_sweeps):
     assert (kind == "thrust").sum() >= 6 and (kind == "stall").sum() >= 1
     a = GRID_A[lines]
     t = kind == "thrust"
-    w_t = plot_aero.refine_boundary(a[t], lo[t], hi[t], "textbook", "thrust")
+    w_t = aircraft.refine_boundary(a[t], lo[t], hi[t], "textbook", "thrust")
     r_lo, r_hi = limits.thrust_boundary(a[t])
     ref = np.where(np.abs(w_t - r_lo) < np.abs(w_t - r_hi), r_lo, r_hi)
     np.testing.assert_allclose(w_t, ref, rtol=1e-8)
-    w_s = plot_aero.refine_boundary(a[~t], lo[~t], hi[~t], "textbook", "stall")
+    w_s = aircraft.refine_boundary(a[~t], lo[~t], hi[~t], "textbook", "stall")
     np.testing.assert_allclose(w_s, limits.stall_boundary(a[~t], set_name="textbook"), rtol=1e-8)
 
 
