@@ -276,32 +276,68 @@ def _null_vector(A):
     return v / jnp.sqrt(jnp.sum(v * v))
 
 
-def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None):
+def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None,
+            certify=None):
     """Illinois (secant/bisection) iteration on ``test_fn(u)`` along the branch between
     ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected onto the branch.
     ``f_hi`` replaces the test at ``u1`` (for an exit point that is not on the branch).
+
+    ``certify`` (a bool, traced; ``test_fn`` then returns ``(value, err)``): where true,
+    the loop evaluates the test twice more once it has converged, at ``v -+ h c`` with
+    ``v`` the refined point, ``c = (u1 - u0) / s1`` the bracket's chord scaled so that
+    ``t0 . c = 1`` and ``h`` the larger of four refinement tolerances and ``1e-8``
+    (relative to the bracket), and the result is converged only where the test has
+    opposite signs there, each larger than its rounding-error bound ``err`` (the test at
+    ``-+ h`` without its shift, see :meth:`_Ctx.type_test`). Where rounding hides the sign
+    over a wider interval (zeros that coincide or nearly so, a test that vanishes to
+    higher order) the point is not separated from its neighbours. The two evaluations are
+    iterations of the same loop, so the compiled program holds one copy of the test, and
+    the time they take overlaps the refinement of the other lanes under vmap.
 
     Returns ``(u, t, converged, iterations, test value)``.
     """
     bisect = jnp.asarray(bisect, bool)
     s1 = jnp.dot(t0, u1 - u0)
     s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
+    cert = certify is not None
+    if cert:
+        certify = jnp.asarray(certify, bool)
+        fn = test_fn
+    else:
+        def fn(w):
+            return test_fn(w), jnp.zeros(())
 
-    f_lo0 = test_fn(u0)
-    f_hi0 = test_fn(u1) if f_hi is None else f_hi
+    f_lo0 = fn(u0)[0]
+    f_hi0 = fn(u1)[0] if f_hi is None else f_hi
     tol = ctx.s.refine_tol * (1.0 + jnp.abs(s1))
+    h = jnp.maximum(4.0 * ctx.s.refine_tol, 1e-8) * (1.0 + jnp.abs(s1))
+    # phase 0: refining; 1, 2: the certification's evaluations at s_v - h, s_v + h; 3: done
 
     def cond(c):
-        it, done = c[8], c[9]
-        return (it < max_iter) & ~done
+        it, done, phase = c[8], c[9], c[12]
+        return ((it < max_iter) | (phase > 0)) & ~done
 
     def body(c):
-        s_lo, f_lo, s_hi, f_hi, side, v_prev, _, _, it, _, s_last, _ = c
+        (s_lo, f_lo, s_hi, f_hi, side, v_prev, conv_prev, fv_prev, it, done_prev, s_last,
+         small_prev, phase, s_v, raws, errs) = c
+        ref = phase == 0
         s_sec, ok = secant_point(s_lo, s_hi, f_lo, f_hi)
         s = jnp.where(bisect, 0.5 * (s_lo + s_hi), s_sec)
         guess = u0 + (s / s1) * (u1 - u0)
-        v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
-        fv = test_fn(v)
+        if cert:
+            # the certification's points are not corrected onto the branch (they are off it
+            # by h times the chord's angle to the branch, far below the distance h that
+            # they certify): no Newton iteration in those steps, nor in a lane that is
+            # done (under vmap the body runs for every lane until all are done)
+            cx = _Ctx(ctx.prob, ctx.p, eqx.tree_at(
+                lambda z: z.max_newton, ctx.s,
+                jnp.where(ref & ~done_prev, ctx.s.max_newton, 0).astype(jnp.int32)))
+            v, conv, _ = cx.correct(u0, t0, s, guess, regular)
+            w = v_prev + (jnp.where(phase == 1, -h, h) / s1) * (u1 - u0)
+            v = jnp.where(ref, v, w)
+        else:
+            v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
+        fv, err = fn(v)
         s_lo_new, s_hi_new, f_lo_new, f_hi_new, side_new = illinois_update(
             s_lo, s_hi, f_lo, f_hi, side, s, fv)
         # converged: the bracket is closed, or a secant step (superlinear) moved less than
@@ -309,48 +345,38 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
         small_step = ~bisect & ok & (jnp.abs(s - s_last) <= tol)
         done = ((s_hi_new - s_lo_new <= tol) | (fv == 0) | small_step | ~conv
                 | ~jnp.isfinite(fv))
-        return (s_lo_new, f_lo_new, s_hi_new, f_hi_new, side_new, v, conv, fv, it + 1,
-                done, s, small_step)
+        # the certification's values: the test without its shift (see _Ctx.type_test)
+        raw = fv - err if ctx.n <= 3 else fv
+        at = jnp.arange(2) == phase - 1
+        raws, errs = jnp.where(at, raw, raws), jnp.where(at, err, errs)
+        if cert:
+            nxt = jnp.where(ref, jnp.where(done & certify, 1, 0), phase + 1)
+            fin = jnp.where(ref, done & ~certify, phase == 2)
+        else:
+            nxt, fin = phase, done
+
+        def keep(new, old):
+            return jnp.where(ref, new, old)
+
+        return (keep(s_lo_new, s_lo), keep(f_lo_new, f_lo), keep(s_hi_new, s_hi),
+                keep(f_hi_new, f_hi), keep(side_new, side), keep(v, v_prev),
+                keep(conv, conv_prev), keep(fv, fv_prev), it + 1, fin, keep(s, s_last),
+                keep(small_step, small_prev), nxt.astype(jnp.int32), keep(s, s_v), raws, errs)
 
     init = (jnp.zeros(()), f_lo0, s1, f_hi0, jnp.zeros((), jnp.int32), u1, jnp.ones((), bool),
-            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), s1, jnp.zeros((), bool))
-    s_lo, _, s_hi, _, _, v, conv, fv, it, _, _, small = lax.while_loop(cond, body, init)
+            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), s1, jnp.zeros((), bool),
+            jnp.zeros((), jnp.int32), s1, jnp.zeros(2), jnp.zeros(2))
+    (s_lo, _, s_hi, _, _, v, conv, fv, it, _, _, small, phase, _, raws,
+     errs) = lax.while_loop(cond, body, init)
     not_pole = jnp.abs(fv) <= jnp.maximum(jnp.abs(f_lo0), jnp.abs(f_hi0))
     converged = (conv & ((s_hi - s_lo <= tol) | (fv == 0) | small) & not_pole
                  & jnp.isfinite(fv))
+    if cert:
+        sure = (raws[0] * raws[1] < 0) & jnp.all(jnp.abs(raws) > errs) & (phase == 3)
+        converged = converged & (~certify | sure)
+        it = it - jnp.where(phase == 3, 2, 0)  # the refinement's own iterations
     t, _, _ = ctx.tangent(v, t0, regular)
     return v, t, converged, it, fv
-
-
-def _event_jacobians(ctx, v, t, u0, t0, u1):
-    """The original field's Jacobian at a refined event ``v`` and at ``v -+ h t``, with
-    ``h`` the larger of four refinement tolerances and ``1e-8`` (relative to the bracket),
-    as one batch (see :func:`_type_certified`)."""
-    s1 = jnp.dot(t0, u1 - u0)
-    s1 = jnp.where(s1 > 0, s1, jnp.sqrt(jnp.sum((u1 - u0) ** 2)))
-    h = jnp.maximum(4.0 * ctx.s.refine_tol, 1e-8) * (1.0 + jnp.abs(s1))
-
-    def jac(w):
-        _, A = value_and_jacobian(ctx.F, w)
-        return ctx.jac_orig(w, A)
-
-    return jax.vmap(jac)(jnp.stack([v, v - h * t, v + h * t]))
-
-
-def _type_certified(ctx, Js, pairs):
-    """Whether a refined type change is certain: the type test has opposite signs at
-    ``v -+ h t`` (the Jacobians ``Js[1:]`` of :func:`_event_jacobians`), each larger than
-    its rounding-error bound. Where rounding hides the sign over a wider interval (zeros
-    that coincide or nearly so, a test that vanishes to higher order) the point is not
-    separated from its neighbours and the event is reported with ``converged = false``
-    and its bracket."""
-    def side(J):
-        return ctx.type_test(J, eigvals(J) if ctx.n > 2 else None, pairs)
-
-    val, err = jax.vmap(side)(Js[1:])
-    if ctx.n <= 3:  # the test is shifted by err: certain complex below 0, real above 2 err
-        val = val - err
-    return (val[0] * val[1] < 0) & jnp.all(jnp.abs(val) > err)
 
 
 TRACE_COUNT = [0]  # incremented each time a batch of branches is traced (tests: no recompiles)
@@ -617,7 +643,7 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             re = jnp.real(lam)
             out["crit"] = re[jnp.argmin(jnp.abs(re))]
         if "type" in tests:
-            out["type"] = c.type_test(J, lam, ref)[0]
+            out["type"], err = c.type_test(J, lam, ref)
         if "dom" in tests:
             out["dom"] = c.domain(v)
         jl0 = jnp.maximum(jl, 0)
@@ -626,6 +652,8 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         if "touch" in tests:
             out["touch"] = jnp.stack(c.level_slopes(v, t))[jl0]
         vals = jnp.stack([jnp.asarray(out[dt[1]], jnp.float64) for dt in dets])
+        if "type" in tests:  # with the type test's error bound (the certification's)
+            return vals[d], err
         return vals[d]
 
     empty = Events(
@@ -664,12 +692,9 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
                 if n > 3 else None
             v, t, conv, it, _ = _refine(
                 ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
-                type_det[d] & (model.n > 3), st.refine_iters)
-            if "type" in tests:
-                Js = _event_jacobians(ctx, v, t, u0, t0, u1)
-                conv = conv & (~type_det[d] | _type_certified(ctx, Js, ref))
-                lam = eigvals(Js[0])
-            elif prob.spectral:
+                type_det[d] & (model.n > 3), st.refine_iters,
+                certify=type_det[d] if "type" in tests else None)
+            if prob.spectral:
                 _, A = value_and_jacobian(ctx.F, v)
                 lam = eigvals(ctx.jac_orig(v, A))
             else:
