@@ -1,0 +1,26 @@
+"""Periodic orbits (limit cycles): continuation by shooting on the equilibrium engine,
+with Floquet multipliers, folds of cycles and period-doubling detection.
+
+- :func:`shooting_model`: the shooting residual ``G(x0, T; p)`` as a
+  :class:`jaxpursuit.Model`, continued by :func:`jaxpursuit.continuation`.
+- :func:`from_hopf`: the first cycle of the family born at a Hopf point.
+- :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
+  and stability (:class:`CycleBranch`).
+- :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
+- :func:`flow`: the differentiable fixed-step 8th-order RK flow used throughout.
+"""
+
+from ._flow import flow
+from ._shooting import (
+    CycleBranch,
+    CycleGuess,
+    continue_cycles,
+    describe,
+    floquet,
+    from_hopf,
+    monodromy,
+    shooting_model,
+)
+
+__all__ = ["shooting_model", "from_hopf", "continue_cycles", "describe", "monodromy",
+           "floquet", "flow", "CycleGuess", "CycleBranch"]

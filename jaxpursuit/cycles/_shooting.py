@@ -1,0 +1,408 @@
+"""Periodic orbits as zeros of a shooting residual, continued by the equilibrium engine.
+
+A cycle of ``dx/dt = f(x, p)`` through ``x0`` with period ``T`` is a zero of
+
+    G(x0, T; p) = [phi_T(x0; p) - x0 ; (x0 - x_ref) . v_ref]
+
+(``phi_T`` the flow, the last row a Poincare section through a fixed reference point).
+:func:`shooting_model` wraps ``G`` as a :class:`jaxpursuit.Model` whose state is
+``(x0, T)``, so :func:`jaxpursuit.continuation` follows the family of cycles with its
+predictor, corrector, step control and events (a fold of the augmented model is a fold
+of cycles). With ``segments = m > 1`` the state holds ``m`` points along the orbit and
+the residual matches each segment's end to the next point (multiple shooting), which
+keeps the Jacobian well conditioned for orbits that expand strongly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..branch import ContinuationProblem, Level, Settings, continuation, find_equilibrium
+from ..curves import lyapunov1
+from ..models import Model, ModelError, get_model
+from ._flow import flow
+
+# the engine detectors used on the shooting model: folds of cycles, branch points (where
+# the family meets another) and levels; the eigenvalues of dG are no stability test of
+# the cycle, so the spectral detectors are off
+_DETECT = frozenset({"fold", "branch_point", "levels"})
+
+__all__ = ["shooting_model", "from_hopf", "continue_cycles", "CycleGuess", "CycleBranch",
+           "monodromy", "floquet"]
+
+
+def _period_name(model: Model) -> str:
+    name = "period"
+    while name in model.states or name in model.params:
+        name = "_" + name
+    return name
+
+
+def _unpack(u, n: int, segments: int):
+    """The ``(segments, n)`` shooting points and the period from the augmented state."""
+    return u[: n * segments].reshape(segments, n), u[n * segments]
+
+
+def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: int = 200,
+                   segments: int = 1, guess=None) -> Model:
+    """The shooting residual of ``model``'s cycles as a model whose state is ``(x0, T)``.
+
+    Arguments:
+        model: a :class:`jaxpursuit.Model` (or its name).
+        param: the parameter to be continued (checked to exist).
+        x_ref: the reference point of the phase condition, shape ``(n,)``: the section is
+            the hyperplane through ``x_ref`` normal to ``v_ref``.
+        params: parameter values used to compute the default ``v_ref``.
+        v_ref: the normal of the section; default ``f(x_ref, p)`` (the flow direction).
+        steps: fixed 8th-order RK steps over the whole period (split evenly among the
+            segments; static).
+        segments: the number of shooting segments (1: single shooting).
+        guess: a default start state ``(x0 ..., T)`` of the augmented model.
+
+    Returns:
+        a :class:`jaxpursuit.Model` with states ``x_k ...`` (per segment) and ``period``,
+        the same parameters, and the field ``G``.
+    """
+    model = get_model(model)
+    model.check_name(param)
+    if segments < 1 or steps < segments:
+        raise ModelError(f"need segments >= 1 and steps >= segments, got {segments}, {steps}")
+    n = model.n
+    x_ref = jnp.asarray(x_ref, jnp.float64)
+    if x_ref.shape != (n,):
+        raise ModelError(f"x_ref must have shape ({n},), got {x_ref.shape}")
+    if v_ref is None:
+        v_ref = jnp.asarray(model.f(x_ref, model.parameters(params)), jnp.float64)
+    v_ref = jnp.asarray(v_ref, jnp.float64)
+    if not float(jnp.linalg.norm(v_ref)) > 0:
+        raise ModelError("the section normal v_ref is zero (x_ref is an equilibrium); give "
+                         "a point on the orbit or an explicit v_ref")
+    v_ref = v_ref / jnp.linalg.norm(v_ref)
+    seg_steps = max(1, steps // segments)
+
+    def G(u, p):
+        xs, T = _unpack(u, n, segments)
+        ends = jax.vmap(lambda x: flow(model.f, x, T / segments, p, seg_steps))(xs)
+        match = (ends - jnp.roll(xs, -1, axis=0)).reshape(-1)
+        return jnp.concatenate([match, jnp.dot(xs[0] - x_ref, v_ref)[None]])
+
+    if segments == 1:
+        names = model.states
+    else:
+        names = tuple(f"{s}_{k}" for k in range(segments) for s in model.states)
+    names = names + (_period_name(model),)
+    if guess is None:
+        guess = tuple(float(v) for v in np.tile(np.asarray(x_ref), segments)) + (1.0,)
+    sm = Model(f"{model.name}_cycles", G, names, dict(model.params),
+               guess=tuple(float(g) for g in guess), time=model.time,
+               description=f"shooting residual of the cycles of {model.name}")
+    sm.base_model = model
+    sm.shooting = {"n": n, "segments": segments, "steps": seg_steps, "x_ref": x_ref,
+                   "v_ref": v_ref}
+    return sm
+
+
+def _info(sm: Model):
+    s = sm.shooting
+    return s["n"], s["segments"], s["steps"]
+
+
+def monodromy(sm: Model, u, p):
+    """The monodromy matrix ``d phi_T / d x0`` of the cycle ``u`` of a shooting model.
+
+    Arguments:
+        sm: a model from :func:`shooting_model`.
+        u: its state ``(x0 ..., T)``.
+        p: the full parameter dictionary.
+
+    Returns:
+        the ``(n, n)`` matrix, the product of the segments' Jacobians in order.
+    """
+    n, m, k = _info(sm)
+    xs, T = _unpack(jnp.asarray(u, jnp.float64), n, m)
+    f = sm.base_model.f
+    Js = jax.vmap(lambda x: jax.jacfwd(lambda y: flow(f, y, T / m, p, k))(x))(xs)
+    M = jnp.eye(n)
+    for i in range(m):
+        M = Js[i] @ M
+    return M
+
+
+def floquet(sm: Model, u, p):
+    """The Floquet multipliers of the cycle ``u`` (eigenvalues of the monodromy), complex,
+    sorted by decreasing modulus (NumPy, on the host).
+
+    Arguments:
+        sm: a model from :func:`shooting_model`.
+        u: its state ``(x0 ..., T)``.
+        p: the full parameter dictionary.
+
+    Returns:
+        an ``(n,)`` complex array.
+    """
+    mu = np.linalg.eigvals(np.asarray(monodromy(sm, u, p)))
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+@dataclass
+class CycleGuess:
+    """A first cycle: a point on it, its period, and the parameter value it belongs to.
+
+    Fields: ``param`` (the continued parameter's name), ``value`` (its value), ``x``
+    (a point of the orbit, ``(n,)``), ``period``, ``params`` (the other parameters),
+    ``amplitude`` (distance of ``x`` from the equilibrium, for cycles from a Hopf point),
+    ``l1`` (the first Lyapunov coefficient used, NaN where none).
+    """
+
+    param: str
+    value: float
+    x: np.ndarray
+    period: float
+    params: dict = field(default_factory=dict)
+    amplitude: float = math.nan
+    l1: float = math.nan
+
+
+def _hopf_point(model: Model, hopf):
+    if isinstance(hopf, dict):
+        return float(hopf["param"]), model.state_vector(hopf["state"])
+    value, x = hopf
+    return float(value), model.state_vector(x)
+
+
+def _critical_pair(A):
+    lam, V = np.linalg.eig(np.asarray(A))
+    up = np.where(lam.imag > 0)[0]
+    if len(up) == 0:
+        raise ModelError("no complex pair of eigenvalues at this point: not a Hopf point")
+    i = up[np.argmin(np.abs(lam[up].real))]
+    q = V[:, i] / np.linalg.norm(V[:, i])
+    return lam[i], q
+
+
+def from_hopf(model, param: str, hopf, *, params=None, step: float = 1e-2,
+              amplitude: float | None = None, l1: float | None = None) -> CycleGuess:
+    """The first cycle of the family born at a Hopf point.
+
+    The guess is ``x_eq + 2 |w| Re(e^{i theta} q)`` at the parameter ``p_h +- step``: ``q``
+    the unit eigenvector of the critical pair ``+- i omega``, ``theta`` the phase that
+    makes the displacement largest, ``x_eq`` the equilibrium re-solved at the new
+    parameter, period ``2 pi / omega``. Without ``amplitude`` the radius comes from the
+    normal form, ``|w|^2 = -Re(lambda) / (omega l1)``, on the side where it is positive
+    (``l1`` computed by :func:`jaxpursuit.curves.lyapunov1` unless given).
+
+    Arguments:
+        model: the model (object or name).
+        param: the continued parameter.
+        hopf: a Hopf event (a dict from ``Branch.events_of("hopf")``) or a pair
+            ``(parameter value, state)``.
+        params: the other parameters (name -> value).
+        step: the parameter offset from the Hopf point.
+        amplitude: the distance of the start point from the equilibrium; when given,
+            the cycle is sought at ``p_h + step``.
+        l1: the first Lyapunov coefficient, if known.
+
+    Returns:
+        a :class:`CycleGuess`.
+    """
+    model = get_model(model)
+    model.check_name(param)
+    others = dict(params or {})
+    others.pop(param, None)
+    ph, xh = _hopf_point(model, hopf)
+
+    def field_at(value):
+        p = model.parameters({**others, param: value})
+        return lambda x: jnp.asarray(model.f(x, p), jnp.float64)
+
+    if l1 is None and amplitude is None:
+        l1 = float(lyapunov1(field_at(ph), xh))
+    l1 = math.nan if l1 is None else float(l1)
+
+    def at(value):
+        xe, ok = find_equilibrium(model, {**others, param: value}, x0=xh)
+        if not bool(ok):
+            raise ModelError(f"no equilibrium found near the Hopf point at {param} = {value}")
+        lam, q = _critical_pair(jax.jacfwd(field_at(value))(xe))
+        return np.asarray(xe), lam, q
+
+    value = ph + step
+    xe, lam, q = at(value)
+    if amplitude is None:
+        if not math.isfinite(l1) or l1 == 0.0:
+            raise ModelError("l1 is zero or undefined here (degenerate Hopf point); "
+                             "give amplitude")
+        r2 = -lam.real / (lam.imag * l1)
+        if r2 <= 0:
+            value = ph - step
+            xe, lam, q = at(value)
+            r2 = -lam.real / (lam.imag * l1)
+        if r2 <= 0:
+            raise ModelError("the normal-form radius is not positive on either side; "
+                             "give amplitude or a larger step")
+        w = math.sqrt(r2)
+    # the phase theta that maximises |Re(e^{i theta} q)|: half the angle of sum(q^2)
+    theta = -0.5 * np.angle(np.sum(q * q))
+    d = np.real(np.exp(1j * theta) * q)
+    if amplitude is None:
+        x = xe + 2.0 * w * d
+        amp = float(2.0 * w * np.linalg.norm(d))
+    else:
+        amp = float(amplitude)
+        x = xe + amp * d / np.linalg.norm(d)
+    return CycleGuess(param, float(value), np.asarray(x), float(2 * np.pi / lam.imag),
+                      others, amp, l1)
+
+
+@dataclass
+class CycleBranch:
+    """A continued family of cycles and, per valid point, what the orbit is like.
+
+    Fields: ``branch`` (the engine's :class:`jaxpursuit.Branch` of the shooting model),
+    ``model`` (the shooting model), ``param`` (values, ``(count,)``), ``x0`` (the orbit's
+    point on the section, ``(count, n)``), ``period``, ``state_min`` / ``state_max``
+    (``(count, n)``, over the integration grid), ``multipliers`` (``(count, n)`` complex,
+    decreasing modulus), ``trivial_error`` (distance of the multiplier nearest 1 from 1:
+    an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
+    ``folds`` (fold-of-cycles events) and ``period_doublings`` (the level
+    ``det(M + I) = 0``), as event dicts.
+    """
+
+    branch: object
+    model: Model
+    param: np.ndarray
+    x0: np.ndarray
+    period: np.ndarray
+    state_min: np.ndarray
+    state_max: np.ndarray
+    multipliers: np.ndarray
+    trivial_error: np.ndarray
+    stable: np.ndarray
+    folds: list
+    period_doublings: list
+
+    def rows(self) -> list[dict]:
+        """One dict per cycle: parameter, period, min/max of each state, stability and the
+        multipliers' moduli."""
+        states = self.model.base_model.states
+        out = []
+        for i in range(len(self.param)):
+            r = {self.branch.param_name: float(self.param[i]), "period": float(self.period[i])}
+            for j, s in enumerate(states):
+                r[f"{s}_min"] = float(self.state_min[i, j])
+                r[f"{s}_max"] = float(self.state_max[i, j])
+            r["stable"] = bool(self.stable[i])
+            r["trivial_error"] = float(self.trivial_error[i])
+            r["multipliers_abs"] = [float(abs(z)) for z in self.multipliers[i]]
+            out.append(r)
+        return out
+
+
+def _pd_level(sm: Model):
+    def pd(u, p):
+        n = sm.shooting["n"]
+        return jnp.linalg.det(monodromy(sm, u, p) + jnp.eye(n))
+    pd.__name__ = "det(M+I)"
+    return Level("det(M+I)", pd, touch=False)
+
+
+def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,
+                    steps: int = 200, segments: int = 1, direction=1,
+                    period_doubling: bool | None = None, levels=(), bounds=None) -> CycleBranch:
+    """Continue the family of cycles through ``guess`` in ``param`` towards ``stop``.
+
+    The start ``(x0, T)`` is corrected by Newton at ``guess.value``; the section is fixed
+    through ``guess.x`` normal to the flow there, for the whole branch.
+
+    Arguments:
+        model: the model (object or name).
+        param: the continued parameter.
+        guess: a :class:`CycleGuess` (from :func:`from_hopf`, or a point and period known
+            otherwise, e.g. from a simulation).
+        stop: the parameter value where the branch ends.
+        settings: :class:`jaxpursuit.Settings` for the engine.
+        steps: RK steps per period (see :func:`shooting_model`).
+        segments: shooting segments.
+        direction: as in :func:`jaxpursuit.continuation`.
+        period_doubling: watch the level ``det(M + I)`` (a multiplier crossing -1);
+            default: for models of three or more states (in the plane the multipliers are
+            ``1`` and ``exp(int div f dt) > 0``, so none can cross -1).
+        levels: further levels ``g(u, p)`` of the shooting model's state.
+        bounds: ``(lo, hi)`` parameter interval, as in :func:`jaxpursuit.continuation`
+            (for a family that turns back at a fold).
+
+    Returns:
+        a :class:`CycleBranch`.
+    """
+    model = get_model(model)
+    others = {k: v for k, v in guess.params.items() if k != param}
+    p0 = model.parameters({**others, param: guess.value})
+    x = jnp.asarray(guess.x, jnp.float64)
+    if segments == 1:
+        pts = x[None]
+    else:
+        _, traj = flow(model.f, x, guess.period, p0, steps, record=True)
+        pts = traj[:: max(1, steps // segments)][:segments]
+    u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
+    sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
+                        segments=segments, guess=tuple(np.asarray(u0)))
+    if period_doubling is None:
+        period_doubling = model.n >= 3
+    lv = tuple(levels) + ((_pd_level(sm),) if period_doubling else ())
+    prob = ContinuationProblem(sm, param, levels=lv,
+                               detect=_DETECT)
+    b = continuation(prob, guess.value, stop, params=others, x0=u0,
+                     settings=settings or Settings(), direction=direction, bounds=bounds)
+    return describe(sm, b, others)
+
+
+def describe(sm: Model, b, params=None) -> CycleBranch:
+    """Period, state range and Floquet multipliers of every cycle of a branch of ``sm``.
+
+    Arguments:
+        sm: a model from :func:`shooting_model`.
+        b: a :class:`jaxpursuit.Branch` of ``sm`` (single, not batched).
+        params: the parameters other than the continued one.
+
+    Returns:
+        a :class:`CycleBranch`.
+    """
+    n, m, k = _info(sm)
+    cnt = int(b.count)
+    P = np.asarray(b.param)[:cnt]
+    U = np.asarray(b.x)[:cnt]
+    base = sm.base_model
+    name = b.param_name
+
+    @jax.jit
+    def one(u, value):
+        p = base.parameters({**(params or {}), name: value})
+        xs, T = _unpack(u, n, m)
+        trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True)[1])(xs)
+        flat = trajs.reshape(-1, n)
+        return T, flat.min(0), flat.max(0), monodromy(sm, u, p)
+
+    if cnt:
+        T, lo, hi, M = jax.vmap(one)(jnp.asarray(U), jnp.asarray(P))
+        T, lo, hi, M = (np.asarray(a) for a in (T, lo, hi, M))
+    else:
+        T, lo, hi, M = np.zeros(0), np.zeros((0, n)), np.zeros((0, n)), np.zeros((0, n, n))
+    mult = np.zeros((cnt, n), complex)
+    err = np.zeros(cnt)
+    stable = np.zeros(cnt, bool)
+    for i in range(cnt):
+        mu = np.linalg.eigvals(M[i])
+        mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+        j = int(np.argmin(np.abs(mu - 1.0)))
+        mult[i] = mu
+        err[i] = abs(mu[j] - 1.0)
+        stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
+    ev = b.event_list()
+    return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
+                       [e for e in ev if e["kind"] == "fold"],
+                       [e for e in ev if e["kind"] == "level" and e.get("expr") == "det(M+I)"])
