@@ -402,7 +402,7 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
         return jnp.concatenate([ctx.F(v), (v[n] - start)[None]])
 
     u_s, conv0, it0 = newton(G0, u_init, st.newton_tol, st.max_newton)
-    _, A0 = value_and_jacobian(ctx.F, u_s)
+    F0, A0 = value_and_jacobian(ctx.F, u_s)
     t_s = _null_vector(A0)
     want = dir_sign * jnp.where(stop != start, jnp.sign(stop - start), 1.0)
     big = jnp.argmax(jnp.abs(t_s))
@@ -415,7 +415,10 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
     lam_s, nu_s, ty_s, tv_s = ctx.point(u_s, t_s, A0, bp_s)
     state = dict(
         i=jnp.zeros((), jnp.int32), u=u_s, t=t_s, ds=st.ds + 0.0,
-        status=jnp.where(start_ok, RUNNING, START_FAILED).astype(jnp.int32),
+        # a field (or Jacobian) that is not finite at the start is named as such
+        status=jnp.where(start_ok, RUNNING, jnp.where(
+            jnp.all(jnp.isfinite(F0)) & jnp.all(jnp.isfinite(A0)), START_FAILED, NONFINITE)
+        ).astype(jnp.int32),
         newton=it0, rejected=jnp.zeros((), jnp.int32), iters=jnp.zeros((), jnp.int32),
         u_exit=u_s, u_s=u_s, t_s=t_s, lo=lo, hi=hi, wtol=1e-9 * (1.0 + (hi - lo)),
     )
@@ -524,7 +527,11 @@ def _finish(prob, st, c, buf, p):
                NU=jnp.where(closed, buf["NU"][0], nu_f), TY=jnp.where(closed, buf["TY"][0], ty_f))
     add = append | closed
     buf = {k: buf[k].at[j].set(jnp.where(add, row[k], buf[k][j])) for k in buf}
-    count = jnp.where(status == START_FAILED, 0, jnp.where(add, i + 2, i + 1)).astype(jnp.int32)
+    # no valid point when the branch could not start (also when its field was not finite
+    # there: the start point was never an equilibrium)
+    no_start = (status == START_FAILED) | (
+        (status == NONFINITE) & (i == 0) & ~jnp.all(jnp.isfinite(ctx.F(c["u_s"]))))
+    count = jnp.where(no_start, 0, jnp.where(add, i + 2, i + 1)).astype(jnp.int32)
     ev, n_ref = _events(prob, ctx, st, buf, count, E, L, status, is_bnd & append, u_f, lam_f)
     return Branch(
         param=buf["U"][:, n], x=buf["U"][:, :n], eigvals=buf["LAM"], n_unstable=buf["NU"],
