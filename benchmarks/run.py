@@ -227,7 +227,7 @@ def update_results_md(rec, path=HERE / "RESULTS.md"):
         anchor = "\n## "
         i = text.find(anchor)
         i = len(text) if i < 0 else i + 1
-        text = text[:i] + "## The benchmark suite (issue #6)\n\n" + block + "\n\n" + text[i:]
+        text = text[:i] + "## The benchmark suite\n\n" + block + "\n\n" + text[i:]
     path.write_text(text)
 
 
