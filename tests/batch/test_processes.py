@@ -35,6 +35,7 @@ def same(a, b):
         assert a[name].attrs == b[name].attrs, name
 
 
+@pytest.mark.slow
 def test_two_processes_bit_for_bit(tmp_path, ref, capsys):
     out = tmp_path / "two.nc"
     assert main(CLI + ["--out", str(out), "--processes", "2"]) == 0
@@ -44,6 +45,7 @@ def test_two_processes_bit_for_bit(tmp_path, ref, capsys):
     same(xr.load_dataset(out, engine="scipy"), ref)
 
 
+@pytest.mark.slow
 def test_killed_process_then_resume(tmp_path, ref, capsys):
     out, log = tmp_path / "k.nc", tmp_path / "groups"
     store = pathlib.Path(f"{out}.chunks")

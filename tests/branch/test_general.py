@@ -103,6 +103,7 @@ def test_no_recompile_when_tolerances_change(branch2d):
     assert b1.events_of("type_change")[0]["param"] == pytest.approx(2 / math.sqrt(5), abs=1e-8)
 
 
+@pytest.mark.slow
 def test_both_directions_stitched():
     b = jp.continuation("paper2d", 0.5, 0.9, param="k", direction="both")
     P, X, *_ = valid(b)

@@ -99,6 +99,7 @@ def test_pair_test_closed_form():
             assert abs(float(discriminant(J))) < 1e-13
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lane", ["decoupled", "mixed"])
 def test_real_eigenvalue_meets_the_pair_where_it_turns_real(family, lane):
     """One type change, at mu = -2, in both coordinates. Decoupled: exact to rounding.
@@ -123,6 +124,7 @@ def test_real_eigenvalue_meets_the_pair_where_it_turns_real(family, lane):
     assert np.all(TY[P > -1.99] == jp.TYPES.index("stable focus"))
 
 
+@pytest.mark.slow
 def test_real_eigenvalues_cross_without_event(family):
     """mu crosses -2 and -1 (the discriminant touches zero twice) and lands exactly on
     both (level events): every eigenvalue stays real, so there is no type change."""
@@ -139,6 +141,7 @@ def test_real_eigenvalues_cross_without_event(family):
     assert np.all(TY == jp.TYPES.index("stable node"))
 
 
+@pytest.mark.slow
 def test_unlocatable_change_not_converged(family):
     """Where rounding hides the test's sign over an interval wider than the tolerance the
     change is still reported once, inside its bracket, but as not converged."""

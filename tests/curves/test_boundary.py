@@ -66,6 +66,7 @@ def test_boundary_agrees_with_the_sweep_heatmap(bnd, tmp_path):
     assert out.stat().st_size > 10000
 
 
+@pytest.mark.slow
 def test_sensitivity_closed_forms():
     at = {"a": 150.0, "omega": 0.5}
     S = curves.sensitivity("paper3d", at, ["a", "omega", "Tm", "S", "CD", "m", "rho"])

@@ -60,6 +60,7 @@ def _one(curve, kind):
     return found[0]
 
 
+@pytest.mark.slow
 def test_fold_curve_on_closed_form(fold_curve):
     v = fold_curve.values
     assert np.max(np.abs(v["b2"] - 3 * v["x"] ** 2)) < 1e-10
@@ -69,6 +70,7 @@ def test_fold_curve_on_closed_form(fold_curve):
     assert v["x"].min() < -0.9 and v["x"].max() > 0.99
 
 
+@pytest.mark.slow
 def test_cusp_and_bogdanov_takens_on_fold_curve(fold_curve):
     cusp = _one(fold_curve, "cusp")
     assert abs(cusp["b1"]) < 1e-8 and abs(cusp["b2"]) < 1e-8 and abs(cusp["state"]["x"]) < 1e-8
@@ -79,6 +81,7 @@ def test_cusp_and_bogdanov_takens_on_fold_curve(fold_curve):
     assert not [e for e in fold_curve.events if e["kind"] == "turning_point"]
 
 
+@pytest.mark.slow
 def test_curve_ends_cleanly_at_the_domain_boundary(fold_curve):
     # from b2 = 1 downwards: through the cusp, back up on x > 0 to the domain edge x = 1
     # (b2 = 3); upwards: the end of the range b2 = 4

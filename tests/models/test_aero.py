@@ -72,6 +72,7 @@ def test_paper_set_branch_is_paper3d(paper_set_branch, branch3d):
     assert eb == pytest.approx([9253769 / 14233600], rel=1e-13)
 
 
+@pytest.mark.slow
 def test_eta_min_at_the_oracle_points(oracle_points):
     for s in SETS:
         e = oracle_points[s]
@@ -94,6 +95,7 @@ def test_eta_min_at_the_oracle_points(oracle_points):
     assert oracle_points["paper"]["eta_min"][1] == pytest.approx(0.6501355243929856, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_constraint_crossings_on_the_branch(oracle_points):
     """Stall and structure are level events of the branch, at the closed-form speeds."""
     b = oracle_points["F18-SA"]["branches"][0]  # (1000 m, 0.1): k from 0 towards 1
