@@ -518,7 +518,13 @@ def _finish(prob, st, c, buf, p):
     # the singular end point is not a regular point of the field: no fold/BP tests there
     for col in (C_FOLD, C_BP):
         tv_f = tv_f.at[col].set(jnp.where(is_bnd, jnp.nan, tv_f[col]))
-    append = need & conv_f
+    # the boundary point refined beyond the parameter range (a step that left the domain
+    # close to the end value): the branch reached the end before the boundary, whose
+    # point is dropped; the status says reached_end
+    beyond = is_bnd & ((u_f[n] > hi + c["wtol"]) | (u_f[n] < lo - c["wtol"]))
+    status = jnp.where(beyond, REACHED_END, status)
+    is_bnd = is_bnd & ~beyond
+    append = need & conv_f & ~beyond
     closed = status == CLOSED_LOOP
     j = i + 1
     row = dict(U=jnp.where(closed, u_last + wrap(buf["U"][0] - u_last), u_f),
