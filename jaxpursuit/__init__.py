@@ -13,8 +13,14 @@ Public API:
 - :func:`compilation_cache`: where compiled programs are kept on disk (on by default).
 """
 
+import os as _os
+import sys as _sys
+
 import jax
 
+if _os.environ.get("JAX_ENABLE_X64", "").strip().lower() in ("0", "false", "no", "off"):
+    print("jaxpursuit: computes in float64 and turns JAX's x64 mode on; "
+          "JAX_ENABLE_X64=0 is overridden", file=_sys.stderr)
 jax.config.update("jax_enable_x64", True)
 
 from ._cache import _enable_default, compilation_cache  # noqa: E402

@@ -112,3 +112,28 @@ def test_user_model_long_branch_with_default_settings(tmp_path, capsys):
     hopf = [s for s in out.splitlines() if s.strip().startswith("hopf:")]
     assert len(hopf) == 1
     assert float(hopf[0].split("rho=")[1].split()[0]) == pytest.approx(470 / 19, rel=1e-10)
+
+
+@pytest.mark.slow
+def test_sweep_where_no_point_can_start_says_why(tmp_path, capsys):
+    """--from 1 --to 1e-6: no equilibrium at full throttle on any of these circles (the
+    pursuer outruns every target), so no grid point gives an answer: exit 2 and the
+    reason, not a map of NaN."""
+    out = tmp_path / "s.nc"
+    rc = main(["sweep", "--model", "paper3d", "--param", "eta", "--from", "1", "--to", "1e-6",
+               "--grid", "a=10:100:2", "--grid", "omega=0.01:0.1:2", "--log", "a,omega",
+               "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "no grid point gave an answer" in err and "start_failed" in err
+
+
+def test_x64_is_required(tmp_path):
+    import subprocess
+    import sys
+
+    env = {**__import__("os").environ, "JAX_ENABLE_X64": "0"}
+    r = subprocess.run([sys.executable, "-c", "import jax, jaxpursuit; "
+                        "print(jax.numpy.zeros(1).dtype)"], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.stdout.strip() == "float64"
+    assert "JAX_ENABLE_X64=0 is overridden" in r.stderr

@@ -102,6 +102,16 @@ def cmd_sweep(args) -> int:
         return 0
     var = f"{args.param}_min"
     feas = ds["feasible"].values
+    if np.all(feas == -1):  # nothing to show: say why instead of a map of NaN
+        from ..branch import status_message
+
+        codes, counts = np.unique(ds["status"].values, return_counts=True)
+        top = int(codes[np.argmax(counts)])
+        print(f"error: no grid point gave an answer ({feas.size} of {feas.size}: "
+              f"{status_message(top)}); check --from/--to (the branch starts from the "
+              f"equilibrium at --from {args.start:g}) and --set; {args.out} holds the statuses",
+              file=sys.stderr)
+        return 2
     print(f"{feas.size} grid points: {(feas == 1).sum()} engageable, {(feas == 0).sum()} not, "
           f"{(feas == -1).sum()} failed; {var} in "
           f"[{float(ds[var].min()):.6g}, {float(ds[var].max()):.6g}]; wrote {args.out}")
