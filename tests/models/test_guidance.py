@@ -35,6 +35,7 @@ def test_deviated_equilibria_closed_forms(k, delta):
         k=k, delta=0.0))), np.asarray(jp.paper2d.f(x, q)), rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_capture_and_proportional_navigation():
     """Deviated pursuit captures from the pond centre iff k cos(delta) > 1; PN with
     N = 3 intercepts at k = 0.8 (pure pursuit, N = 1, does not)."""
