@@ -16,6 +16,7 @@ import sys
 __all__ = [
     "ParseError",
     "parse_sets",
+    "parse_pairs",
     "parse_range",
     "add_model_option",
     "add_parameter_options",
@@ -58,6 +59,21 @@ def add_parameter_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--param-set", dest="param_set", metavar="NAME",
                    help="a named parameter set of the model, e.g. textbook or F18-SA for "
                    "aero3d (`jaxpursuit models NAME` lists them)")
+
+
+def parse_pairs(items, what: str, key: str = "NAME", example: str = "k=0.5") -> dict:
+    """``["r=0.9", "phi=0.4"]`` -> ``{"r": 0.9, "phi": 0.4}`` for an option ``what`` that
+    takes ``KEY=VALUE`` items; :class:`ParseError` naming the item otherwise."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParseError(f"{what} expects {key}=VALUE (e.g. {what} {example}), got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ParseError(f"{what} {k.strip()}: {v!r} is not a number") from None
+    return out
 
 
 def parse_sets(items, model, set_name: str | None = None) -> dict:

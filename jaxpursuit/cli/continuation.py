@@ -12,6 +12,7 @@ from ._common import (
     add_model_option,
     add_parameter_options,
     check_output,
+    parse_pairs,
     parse_sets,
     say,
     write_csv,
@@ -19,21 +20,6 @@ from ._common import (
 )
 
 __all__ = ["register"]
-
-
-def _x0(items) -> dict | None:
-    if not items:
-        return None
-    x0 = {}
-    for item in items:
-        if "=" not in item:
-            raise ParseError(f"--x0 expects STATE=VALUE (e.g. --x0 r=0.9), got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            x0[k.strip()] = float(v)
-        except ValueError:
-            raise ParseError(f"--x0 {k.strip()}: {v!r} is not a number") from None
-    return x0
 
 
 #: The largest branch buffer the command line allocates (points); a longer branch is
@@ -122,7 +108,7 @@ def cmd_continue(args) -> int:
                         ds_min=args.ds_min, max_steps=args.max_steps, newton_tol=args.tol)
     settings.check()
     model.parameters({**sets, args.param: args.start})  # values checked before compiling
-    x0 = _x0(args.x0)
+    x0 = parse_pairs(args.x0, "--x0", "STATE", "r=0.9") or None
     if x0 is not None:
         model.state_vector(x0)
     levels = list(model.levels) + [parse_level(model, t) for t in args.level or []]

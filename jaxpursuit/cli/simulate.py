@@ -9,6 +9,7 @@ from ._common import (
     add_model_option,
     add_parameter_options,
     check_output,
+    parse_pairs,
     parse_sets,
     say,
     write_csv,
@@ -16,19 +17,6 @@ from ._common import (
 )
 
 __all__ = ["register"]
-
-
-def _pairs(items, what: str) -> dict:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise ValueError(f"{what} expects NAME=VALUE (e.g. {what} k=0.5), got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            out[k.strip()] = float(v)
-        except ValueError:
-            raise ValueError(f"{what} {k.strip()}: {v!r} is not a number") from None
-    return out
 
 
 def _range(text: str | None, what: str):
@@ -75,7 +63,7 @@ def cmd_portrait(args) -> int:
         raise ValueError(f"--starts needs at least 1x1 start points and --field at least 2, "
                          f"got --starts {args.starts} --field {args.field}")
     xlim, ylim = _range(args.xlim, "--xlim"), _range(args.ylim, "--ylim")
-    fixed = _pairs(args.x0, "--x0")
+    fixed = parse_pairs(args.x0, "--x0")
     say(f"phase portrait of {model.name} (compiling: cached on disk for the next run)")
     data = portrait_data(
         model, sets, axes=axes, xlim=xlim, ylim=ylim, fixed=fixed, n_field=args.field,
@@ -126,7 +114,7 @@ def cmd_simulate(args) -> int:
         schedules[name] = sched
     for name in schedules:
         sets.pop(name, None)  # its --set value was the schedule's value before the change
-    x0 = _pairs(args.x0, "--x0")
+    x0 = parse_pairs(args.x0, "--x0")
     unknown = set(x0) - set(model.states)
     if unknown:
         raise ModelError(f"--x0: unknown state(s) {sorted(unknown)} of {model.name!r}; "
