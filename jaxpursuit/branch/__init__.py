@@ -31,6 +31,7 @@ from ._result import (
     Settings,
     status_message,
 )
+from ._switch import switch_point
 
 __all__ = [
     "continuation",
@@ -211,7 +212,15 @@ def continuation(
     Arguments:
         problem: a :class:`ContinuationProblem`, or a model (object or name) together with
             ``param`` (and optionally ``levels`` and ``through_singular``).
-        start: the parameter value at the start point.
+        start: the parameter value at the start point; or a ``branch_point`` event of a
+            branch of the same problem (a dict from :meth:`Branch.event_list`): the branch
+            then starts on the other branch through that point (branch switching: its
+            tangent from the algebraic branching equation, a first point at distance
+            ``settings.ds`` along it). ``direction=1`` takes the half that heads for
+            ``stop`` (where the new branch is perpendicular to the parameter axis, as at a
+            pitchfork, the half where its largest state component grows), ``-1`` the other
+            half, ``"both"`` the whole branch through the point; ``bounds`` default to
+            the interval centred on the branch point that reaches ``stop``.
         stop: the branch ends where the parameter leaves ``[min(start, stop),
             max(start, stop)]``; the end point is refined onto that value exactly.
         params: values of the other parameters (name -> value); defaults from the model.
@@ -233,6 +242,8 @@ def continuation(
     """
     problem, settings, both = _setup(problem, param, levels, through_singular, settings,
                                      direction)
+    if isinstance(start, dict):
+        return _switched(problem, settings, start, stop, params, x0, direction, bounds)
     given = _check_args(problem, start, stop, params, bounds)
     # the lane's set-up (start state, bounds) is compiled with the branch, as in
     # continuation_batch: no op-by-op work per call
@@ -241,6 +252,33 @@ def continuation(
     bounds = None if bounds is None else tuple(f64(b) for b in bounds)
     return _run(problem, settings, f64(start), f64(stop), {k: f64(v) for k, v in given.items()},
                 x0, direction, bounds, both)
+
+
+def _switched(problem, settings, event, stop, params, x0, direction, bounds):
+    """:func:`continuation` from a branch point onto the other branch through it."""
+    if x0 is not None:
+        raise ModelError("give either a branch-point event as start or x0, not both")
+    if not (isinstance(stop, (int, float, np.floating, np.integer)) and math.isfinite(stop)):
+        raise ModelError(f"stop = {stop!r} must be a finite number when starting from an event")
+    lam = float(event.get("param", math.nan))
+    if not math.isfinite(lam):
+        raise ModelError("the event has no finite 'param': take it from Branch.event_list()")
+    if abs(float(stop) - lam) <= 2 * float(settings.ds):
+        raise ModelError(f"stop = {stop} is within 2 ds of the branch point's {problem.param} "
+                         f"= {lam:g}: give the value the new branch should reach")
+    given = _check_args(problem, lam, stop, params, None)
+    p = problem.model.parameters(given)
+    value, x, eng, _ = switch_point(problem, p, settings, event, stop, direction)
+    if bounds is None:  # both sides of the branch point, as far as stop is from it
+        d = abs(float(stop) - lam)
+        bounds = (lam - d, lam + d)
+    lo, hi = (float(b) for b in bounds)
+    if not lo <= value <= hi:
+        raise ModelError(f"bounds ({lo:g}, {hi:g}) must contain the branch point's "
+                         f"neighbourhood ({problem.param} = {value:g})")
+    f64 = lambda z: jnp.asarray(z, jnp.float64)  # noqa: E731
+    return _run(problem, settings, f64(value), f64(stop), {k: f64(v) for k, v in given.items()},
+                f64(x), eng, (f64(lo), f64(hi)), eng == "both")
 
 
 def continuation_batch(

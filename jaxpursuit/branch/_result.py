@@ -227,6 +227,7 @@ class Branch(eqx.Module):
             raise ValueError("event_list() is for a single branch; index a batched Branch first")
         e = self.events
         n = int(e.count)
+        U = np.concatenate([self._np(self.x), self._np(self.param)[:, None]], axis=1)
         out = []
         for i in range(n):
             kind = EVENT_KINDS[int(e.kind[i])]
@@ -243,6 +244,14 @@ class Branch(eqx.Module):
             }
             if kind == "level":
                 d["expr"] = self.level_exprs[int(e.level[i])]
+            # the unit chord of the bracketing points, (states..., param): the branch's
+            # direction through the event (branch switching tells the branches apart by it)
+            j = min(max(int(e.step[i]), 0), len(U) - 2)
+            if j >= 0:
+                c = U[j + 1] - U[j]
+                norm = float(np.linalg.norm(c))
+                if norm > 0 and np.all(np.isfinite(c)):
+                    d["direction"] = [float(z) for z in c / norm]
             out.append(d)
         return out
 
