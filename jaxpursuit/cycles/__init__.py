@@ -4,6 +4,7 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 - :func:`shooting_model`: the shooting residual ``G(x0, T; p)`` as a
   :class:`jaxpursuit.Model`, continued by :func:`jaxpursuit.continuation`.
 - :func:`from_hopf`: the first cycle of the family born at a Hopf point.
+- :func:`from_orbit`: a first cycle from a trajectory that returns to its section.
 - :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
   and stability (:class:`CycleBranch`).
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
@@ -18,9 +19,10 @@ from ._shooting import (
     describe,
     floquet,
     from_hopf,
+    from_orbit,
     monodromy,
     shooting_model,
 )
 
-__all__ = ["shooting_model", "from_hopf", "continue_cycles", "describe", "monodromy",
+__all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
            "floquet", "flow", "CycleGuess", "CycleBranch"]

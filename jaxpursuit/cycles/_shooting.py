@@ -32,8 +32,8 @@ from ._flow import flow
 # the cycle, so the spectral detectors are off
 _DETECT = frozenset({"fold", "branch_point", "levels"})
 
-__all__ = ["shooting_model", "from_hopf", "continue_cycles", "CycleGuess", "CycleBranch",
-           "monodromy", "floquet"]
+__all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "CycleGuess",
+           "CycleBranch", "monodromy", "floquet"]
 
 
 def _period_name(model: Model) -> str:
@@ -259,6 +259,73 @@ def from_hopf(model, param: str, hopf, *, params=None, step: float = 1e-2,
                       others, amp, l1)
 
 
+def from_orbit(model, param: str, value, x, *, params=None, transient: float = 0.0,
+               span: float = 100.0, steps_per_unit: int = 50, tol: float = 1e-3) -> CycleGuess:
+    """A first cycle from a trajectory that looks periodic: integrate from ``x`` through
+    ``transient`` (to settle on an attracting orbit), then follow the orbit until it
+    returns to the section through its point normal to the flow there; the period is
+    the time of the first return that comes back within ``tol`` of the point (relative
+    to the orbit's size), the crossing refined by cubic interpolation in time.
+
+    Arguments:
+        model: the model (object or name).
+        param: the parameter to be continued; ``value`` its value.
+        x: a start state (sequence or name -> value).
+        params: the other parameters.
+        transient: time integrated first and discarded.
+        span: the longest time searched for a return.
+        steps_per_unit: fixed 8th-order RK steps per unit time (transient and search).
+        tol: how close (relative to the orbit's extent) a return must come.
+
+    Returns:
+        a :class:`CycleGuess` (corrected by Newton in :func:`continue_cycles`).
+
+    Raises:
+        ModelError: no close return within ``span`` (the orbit is not periodic there, or
+            its period is longer), or the point is an equilibrium.
+    """
+    model = get_model(model)
+    model.check_name(param)
+    others = dict(params or {})
+    others.pop(param, None)
+    p = model.parameters({**others, param: value})
+    x = jnp.asarray(model.state_vector(x), jnp.float64)
+    for name, v in (("transient", transient), ("span", span)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ModelError(f"{name} = {v} must be a finite time >= 0")
+    if not span > 0 or steps_per_unit < 1:
+        raise ModelError(f"need span > 0 and steps_per_unit >= 1, got {span}, {steps_per_unit}")
+    if transient > 0:
+        x = flow(model.f, x, transient, p, max(1, int(math.ceil(transient * steps_per_unit))))
+    k = max(2, int(math.ceil(span * steps_per_unit)))
+    _, traj = flow(model.f, x, span, p, k, record=True)
+    traj = np.asarray(traj)
+    if not np.all(np.isfinite(traj)):
+        raise ModelError("the trajectory is not finite (it escapes): start closer to the "
+                         "cycle or shorten the transient")
+    x0 = traj[0]
+    v = np.asarray(model.f(jnp.asarray(x0), p), float)
+    if not np.linalg.norm(v) > 0:
+        raise ModelError("the start point is an equilibrium: start on the orbit")
+    v = v / np.linalg.norm(v)
+    g = (traj - x0) @ v
+    size = float(np.max(np.ptp(traj, axis=0))) or 1.0
+    dt = span / k
+    for i in range(2, k):
+        if g[i - 1] < 0 <= g[i]:
+            j = min(max(i - 1, 1), k - 2)  # cubic through 4 samples around the crossing
+            ts = dt * np.arange(j - 1, j + 3)
+            c = np.polyfit(ts - ts[1], g[j - 1:j + 3], 3)
+            r = [z.real + ts[1] for z in np.roots(c)
+                 if abs(z.imag) < 1e-12 and ts[1] - 1e-12 <= z.real + ts[1] <= ts[2] + 1e-12]
+            T = r[0] if r else dt * (i - 1 + g[i - 1] / (g[i - 1] - g[i]))
+            xr = flow(model.f, jnp.asarray(x0), T, p, max(1, int(math.ceil(T * steps_per_unit))))
+            if np.linalg.norm(np.asarray(xr) - x0) <= tol * size:
+                return CycleGuess(param, float(value), x0, float(T), others)
+    raise ModelError(f"the orbit did not return within {tol:g} of its start in time {span:g} "
+                     "(not periodic here, or a longer period: raise span or the transient)")
+
+
 @dataclass
 class CycleBranch:
     """A continued family of cycles and, per valid point, what the orbit is like.
@@ -269,7 +336,9 @@ class CycleBranch:
     (``(count, n)``, over the integration grid), ``multipliers`` (``(count, n)`` complex,
     decreasing modulus), ``trivial_error`` (distance of the multiplier nearest 1 from 1:
     an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
-    ``folds`` (fold-of-cycles events) and ``period_doublings`` (the level
+    ``folds`` (fold-of-cycles events), ``neimark_sackers`` (a complex pair of multipliers
+    on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
+    saddle cycles, a real pair ``mu, 1/mu``, are left out) and ``period_doublings`` (the level
     ``det(M + I) = 0``), as event dicts.
     """
 
@@ -285,6 +354,7 @@ class CycleBranch:
     stable: np.ndarray
     folds: list
     period_doublings: list
+    neimark_sackers: list = field(default_factory=list)
 
     def rows(self) -> list[dict]:
         """One dict per cycle: parameter, period, min/max of each state, stability and the
@@ -311,9 +381,44 @@ def _pd_level(sm: Model):
     return Level("det(M+I)", pd, touch=False)
 
 
+NS_EXPR = "mu_i mu_j = 1"
+
+
+def _ns_level(sm: Model):
+    """The Neimark-Sacker test: the product of ``mu_i mu_j - 1`` over the pairs of
+    nontrivial multipliers, zero where two of them have product 1 (a complex pair on the
+    unit circle, or a real pair ``mu, 1/mu``: a neutral saddle cycle, told apart after
+    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
+    n = sm.shooting["n"]
+
+    def ns(u, p):
+        M = monodromy(sm, u, p)
+        if n == 3:
+            return jnp.linalg.det(M) - 1.0
+        mu = jnp.linalg.eigvals(M)
+        keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
+        i, j = jnp.triu_indices(n, 1)
+        f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
+        return jnp.real(jnp.prod(f))
+    ns.__name__ = NS_EXPR
+    return Level(NS_EXPR, ns, touch=False)
+
+
+def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker):
+    """The user's levels, then the period-doubling and Neimark-Sacker tests (each by
+    default for three or more states: in the plane the one nontrivial multiplier is
+    ``exp(int div f dt) > 0``)."""
+    n = sm.shooting["n"]
+    pd = n >= 3 if period_doubling is None else period_doubling
+    ns = n >= 3 if neimark_sacker is None else neimark_sacker
+    return (tuple(levels) + ((_pd_level(sm),) if pd else ())
+            + ((_ns_level(sm),) if ns and n >= 3 else ()))
+
+
 def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,
                     steps: int = 200, segments: int = 1, direction=1,
-                    period_doubling: bool | None = None, levels=(), bounds=None) -> CycleBranch:
+                    period_doubling: bool | None = None, levels=(), bounds=None,
+                    neimark_sacker: bool | None = None) -> CycleBranch:
     """Continue the family of cycles through ``guess`` in ``param`` towards ``stop``.
 
     The start ``(x0, T)`` is corrected by Newton at ``guess.value``; the section is fixed
@@ -322,8 +427,12 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     Arguments:
         model: the model (object or name).
         param: the continued parameter.
-        guess: a :class:`CycleGuess` (from :func:`from_hopf`, or a point and period known
-            otherwise, e.g. from a simulation).
+        guess: a :class:`CycleGuess` (from :func:`from_hopf`, :func:`from_orbit`, or a
+            point and period known otherwise); or a period-doubling event (an entry of
+            :attr:`CycleBranch.period_doublings`): the branch is then the family of cycles
+            of twice the period born there (branch switching; ``steps`` and ``segments``
+            are the event's, doubled; ``direction`` as for a branch point in
+            :func:`jaxpursuit.continuation`).
         stop: the parameter value where the branch ends.
         settings: :class:`jaxpursuit.Settings` for the engine.
         steps: RK steps per period (see :func:`shooting_model`).
@@ -333,6 +442,9 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
             default: for models of three or more states (in the plane the multipliers are
             ``1`` and ``exp(int div f dt) > 0``, so none can cross -1).
         levels: further levels ``g(u, p)`` of the shooting model's state.
+        neimark_sacker: watch the product of ``mu_i mu_j - 1`` over the nontrivial
+            multipliers (a complex pair crossing the unit circle: a torus is born);
+            default: for three or more states.
         bounds: ``(lo, hi)`` parameter interval, as in :func:`jaxpursuit.continuation`
             (for a family that turns back at a fold).
 
@@ -340,6 +452,9 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         a :class:`CycleBranch`.
     """
     model = get_model(model)
+    if isinstance(guess, dict):
+        return _doubled(model, param, guess, stop, settings, direction, period_doubling,
+                        levels, bounds, neimark_sacker)
     others = {k: v for k, v in guess.params.items() if k != param}
     p0 = model.parameters({**others, param: guess.value})
     x = jnp.asarray(guess.x, jnp.float64)
@@ -351,11 +466,8 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
     sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
                         segments=segments, guess=tuple(np.asarray(u0)))
-    if period_doubling is None:
-        period_doubling = model.n >= 3
-    lv = tuple(levels) + ((_pd_level(sm),) if period_doubling else ())
-    prob = ContinuationProblem(sm, param, levels=lv,
-                               detect=_DETECT)
+    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker)
+    prob = ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
     b = continuation(prob, guess.value, stop, params=others, x0=u0,
                      settings=settings or Settings(), direction=direction, bounds=bounds)
     return describe(sm, b, others)
@@ -403,6 +515,55 @@ def describe(sm: Model, b, params=None) -> CycleBranch:
         err[i] = abs(mu[j] - 1.0)
         stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
     ev = b.event_list()
+    shoot = sm.shooting
+    setup = {"x_ref": [float(z) for z in np.asarray(shoot["x_ref"])],
+             "v_ref": [float(z) for z in np.asarray(shoot["v_ref"])],
+             "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
+             "params": {k: float(v) for k, v in (params or {}).items()}}
+    pds = [{**e, "cycle": setup} for e in ev
+           if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
+    nss = []
+    for e in ev:
+        if e["kind"] != "level" or e.get("expr") != NS_EXPR:
+            continue
+        p_e = base.parameters({**(params or {}), name: e["param"]})
+        mu = floquet(sm, np.asarray(list(e["state"].values())), p_e)
+        pair = mu[(np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1.0) < 1e-6)]
+        if pair.size:  # else a neutral saddle cycle (a real pair mu, 1/mu)
+            nss.append({**e, "kind": "neimark_sacker",
+                        "angle": float(np.abs(np.angle(pair[0]))),
+                        "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"],
-                       [e for e in ev if e["kind"] == "level" and e.get("expr") == "det(M+I)"])
+                       [e for e in ev if e["kind"] == "fold"], pds, nss)
+
+
+def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling, levels,
+             bounds, neimark_sacker) -> CycleBranch:
+    """The family of doubled-period cycles born at a period-doubling event: the cycle run
+    twice is a solution of the shooting residual of period ``2 T`` for every parameter,
+    and at the period doubling that family crosses the doubled cycles' family in a simple
+    branch point (the multiplier -1 of the ``T`` cycle is the multiplier ``+1`` of the
+    ``2 T`` one); the equilibrium engine's branch switching follows the other branch."""
+    setup = pd.get("cycle")
+    if not setup or pd.get("param_name", param) != param:
+        raise ModelError("a period-doubling start must be an event of "
+                         "CycleBranch.period_doublings of a branch in " + repr(param))
+    n, m, k = model.n, int(setup["segments"]), int(setup["steps"])
+    others = {kk: v for kk, v in setup["params"].items() if kk != param}
+    u = np.asarray(list(pd["state"].values()), float)
+    if u.shape != (n * m + 1,):
+        raise ModelError(f"the event's state has {u.size} values, expected {n * m + 1}")
+    xs, T = u[: n * m], u[n * m]
+    u2 = np.concatenate([xs, xs, [2.0 * T]])
+    sm2 = shooting_model(model, param, setup["x_ref"], v_ref=setup["v_ref"],
+                         steps=2 * m * k, segments=2 * m, guess=tuple(u2))
+    d = np.asarray(pd["direction"], float)  # (xs, T, p) of the T cycles
+    d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
+    event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
+              "state": dict(zip(sm2.states, (float(z) for z in u2))),
+              "direction": list(d2 / np.linalg.norm(d2))}
+    lv = _cycle_levels(sm2, levels, period_doubling, neimark_sacker)
+    prob = ContinuationProblem(sm2, param, levels=lv, detect=_DETECT)
+    b = continuation(prob, event2, stop, params=others, settings=settings or Settings(),
+                     direction=direction, bounds=bounds)
+    return describe(sm2, b, others)
