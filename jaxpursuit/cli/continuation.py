@@ -112,6 +112,8 @@ def cmd_continue(args) -> int:
     if x0 is not None:
         model.state_vector(x0)
     levels = list(model.levels) + [parse_level(model, t) for t in args.level or []]
+    if args.switch is not None and args.switch < 1:
+        raise ParseError(f"--switch counts branch points from 1, got {args.switch}")
     say(f"continuing {model.name} in {args.param} from {args.start:g} to {args.stop:g}"
         f"{' through the singular line' if args.through_singular else ''} "
         "(compiling: cached on disk for the next run)")
@@ -120,6 +122,20 @@ def cmd_continue(args) -> int:
         levels=levels, through_singular=args.through_singular,
         direction="both" if args.both else 1,
     )
+    first = None
+    if args.switch is not None and int(branch.count):
+        bps = branch.events_of("branch_point")
+        if len(bps) < args.switch:
+            raise ParseError(f"the branch has {len(bps)} branch point(s), not {args.switch}: "
+                             "widen --from/--to")
+        bp = bps[args.switch - 1]
+        say(f"switching at the branch point {args.param} = {bp['param']:.12g} onto the "
+            "other branch")
+        first = branch
+        branch = continuation(
+            model, bp, args.stop, param=args.param, params=sets, settings=settings,
+            levels=levels, through_singular=args.through_singular,
+            direction="both" if args.both else 1)
     status = int(branch.status)
     if int(branch.count) == 0:
         hint = _start_hint(model, sets, args.param, args.start) if status == START_FAILED \
@@ -148,7 +164,8 @@ def cmd_continue(args) -> int:
     if args.plot:
         from ..plot import bifurcation_diagram
 
-        bifurcation_diagram(branch, model=model, path=args.plot)
+        bifurcation_diagram([first, branch] if first is not None else branch, model=model,
+                            path=args.plot)
         wrote.append(args.plot)
     if wrote:
         print("wrote " + ", ".join(wrote))
@@ -169,6 +186,8 @@ def register(sub) -> None:
         "--out circle.csv --plot fig6.png\n"
         "  jaxpursuit continue --model aero3d --param-set textbook --param eta --from 2 "
         "--to 0.01\n"
+        "  jaxpursuit continue --model FILE.py:lorenz --param rho --from 0.5 --to 30 "
+        "--switch 1\n"
         "Exit status 2 when the branch cannot start (no equilibrium found at --from).",
         description="Continue a branch of equilibria in one parameter (pseudo-arclength,\n"
         "float64) and report its special points: folds, Hopf points, branch points,\n"
@@ -192,6 +211,10 @@ def register(sub) -> None:
     c.add_argument("--through-singular", action="store_true",
                    help="continue on the desingularized field across r = 0 (paper Fig. 6)")
     c.add_argument("--both", action="store_true", help="continue in both directions")
+    c.add_argument("--switch", type=int, default=None, metavar="K",
+                   help="switch at the K-th branch point of the branch onto the other branch "
+                   "through it (towards --to; with --both, the whole of it); --out and "
+                   "--events then hold the new branch, --plot both")
     c.add_argument("--ds", type=float, default=0.01, help="initial step (default 0.01)")
     c.add_argument("--ds-max", type=float, default=None,
                    help="largest step (default 0.05 per unit of |to - from|, at least 0.05)")

@@ -1,7 +1,7 @@
 """The ``jaxpursuit`` command line: the parser of every command and :func:`main`.
 
 Each command lives in its own module of this package (``continuation``, ``sweep``,
-``curves``, ``simulate``, ``reproduce``) with a ``register(subparsers)`` function; what
+``cycles``, ``curves``, ``simulate``, ``reproduce``) with a ``register(subparsers)`` function; what
 they share is in :mod:`jaxpursuit.cli._common`. No numerics here.
 """
 
@@ -10,13 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import continuation, curves, reproduce, simulate, sweep
+from . import continuation, curves, cycles, reproduce, simulate, sweep
 from ._common import QUIET, ParseError
 
 __all__ = ["main", "build_parser"]
 
 #: The command modules, in the order of ``jaxpursuit --help``.
-COMMANDS = (continuation, simulate, sweep, curves, reproduce)
+COMMANDS = (continuation, cycles, simulate, sweep, curves, reproduce)
 
 
 def _version() -> str:

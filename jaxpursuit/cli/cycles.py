@@ -1,0 +1,216 @@
+"""The ``cycles`` command: a family of periodic orbits in one parameter, from a Hopf point
+of the equilibrium branch or from a simulated orbit, with Floquet multipliers, folds of
+cycles and period doublings (optionally switching onto the doubled cycles)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ._common import (
+    FIGURE_EXTS,
+    ParseError,
+    add_model_option,
+    add_parameter_options,
+    check_output,
+    parse_pairs,
+    parse_sets,
+    say,
+    write_csv,
+    write_json,
+)
+from .continuation import _check_buffer, _default_ds_max
+
+__all__ = ["register", "cycle_rows"]
+
+
+def cycle_rows(families) -> list[dict]:
+    """One CSV row per cycle of each family: family number, parameter, period, min/max of
+    every state, stability, the trivial multiplier's error and every multiplier."""
+    rows = []
+    for f, cb in enumerate(families, start=1):
+        for i, r in enumerate(cb.rows()):
+            row = {"family": f, **{k: v for k, v in r.items() if k != "multipliers_abs"}}
+            for j, z in enumerate(cb.multipliers[i]):
+                row[f"mult{j}_abs"] = float(abs(z))
+                row[f"mult{j}_re"] = float(z.real)
+                row[f"mult{j}_im"] = float(z.imag)
+            rows.append(row)
+    return rows
+
+
+def _summary(cb, param: str, name: str) -> None:
+    import numpy as np
+
+    n = len(cb.param)
+    if n == 0:
+        print(f"{name}: no cycle (the first one did not converge: {cb.branch.message})")
+        return
+    st = np.asarray(cb.stable)
+    print(f"{name}: {cb.branch.message}; {n} cycles, {param} from {cb.param[0]:.10g} to "
+          f"{cb.param[-1]:.10g}, period {cb.period[0]:.10g} to {cb.period[-1]:.10g}, "
+          f"{int(st.sum())} stable; largest |trivial multiplier - 1| = "
+          f"{float(np.max(cb.trivial_error)):.1e}")
+    for kind, evs in (("fold of cycles", cb.folds), ("period doubling", cb.period_doublings),
+                      ("Neimark-Sacker", cb.neimark_sackers)):
+        for e in evs:
+            T = list(e["state"].values())[-1]
+            extra = f"  angle={e['angle']:.10g}" if "angle" in e else ""
+            print(f"  {kind}: {param}={e['param']:.12g}  period={T:.10g}{extra}"
+                  f"{'' if e['converged'] else '  [not converged]'}")
+
+
+def cmd_cycles(args) -> int:
+    from ..branch import Settings, continuation
+    from ..cycles import continue_cycles, from_hopf, from_orbit
+    from ..models import get_model
+
+    check_output(args.out, "--out", (".csv",))
+    check_output(args.events, "--events", (".json",))
+    check_output(args.plot, "--plot", FIGURE_EXTS)
+    for name, v in (("--from", args.start), ("--to", args.stop)):
+        if not math.isfinite(v):
+            raise ParseError(f"{name} must be a finite number, got {v}")
+    if args.start == args.stop:
+        raise ParseError(f"--from and --to are both {args.start:g}: give a range")
+    if args.hopf is not None and args.orbit:
+        raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
+    if args.hopf is not None and args.hopf < 1:
+        raise ParseError(f"--hopf counts from 1, got {args.hopf}")
+    if args.steps < 8 or args.segments < 1 or args.steps < args.segments:
+        raise ParseError(f"need --steps >= 8 and 1 <= --segments <= --steps, got "
+                         f"{args.steps}, {args.segments}")
+    if args.transient < 0 or not math.isfinite(args.transient):
+        raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
+    model = get_model(args.model)
+    _check_buffer(args.max_steps, model.n * args.segments + 1)
+    sets = parse_sets(args.set, model, args.param_set)
+    model.check_name(args.param)
+    if args.param in sets:
+        raise ParseError(f"--set {args.param}=... conflicts with --param {args.param}")
+    model.parameters({**sets, args.param: args.start})
+    orbit = parse_pairs(args.orbit, "--orbit", "STATE", "x=2") or None
+    if orbit is not None:
+        missing = [s for s in model.states if s not in orbit]
+        if missing:
+            raise ParseError(f"--orbit needs every state of {model.name}; missing "
+                             + ", ".join(missing))
+        model.state_vector(orbit)
+    state = args.state or model.states[0]
+    if state not in model.states:
+        raise ParseError(f"--state {state!r} is not a state of {model.name} "
+                         f"({', '.join(model.states)})")
+    ds_max = args.ds_max if args.ds_max is not None else _default_ds_max(args.start, args.stop)
+    settings = Settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
+    settings.check()
+    lo, hi = min(args.start, args.stop), max(args.start, args.stop)
+
+    eq = None
+    if orbit is None or args.plot:
+        say(f"continuing the equilibria of {model.name} in {args.param} from {args.start:g} "
+            f"to {args.stop:g} (compiling: cached on disk for the next run)")
+        eq = continuation(model, args.start, args.stop, param=args.param, params=sets,
+                          settings=Settings(ds_max=ds_max))
+        if int(eq.count) == 0 and orbit is None:
+            raise ParseError(f"the equilibrium branch could not start at --from "
+                             f"{args.start:g}: {eq.message}")
+    if orbit is None:
+        hopfs = eq.events_of("hopf")
+        k = args.hopf or 1
+        if len(hopfs) < k:
+            raise ParseError(f"the equilibrium branch on [{lo:g}, {hi:g}] has {len(hopfs)} "
+                             f"Hopf point(s), not {k}: widen --from/--to or start with "
+                             "--orbit")
+        h = hopfs[k - 1]
+        say(f"Hopf point {k} at {args.param} = {h['param']:.10g}; the first cycle from "
+            "its normal form")
+        guess = from_hopf(model, args.param, h, params=sets, step=args.ds)
+        end = hi if guess.value > h["param"] else lo
+    else:
+        say(f"the first cycle from the orbit through {orbit} at {args.param} = "
+            f"{args.start:g} (transient {args.transient:g})")
+        guess = from_orbit(model, args.param, args.start, orbit, params=sets,
+                           transient=args.transient, span=args.span)
+        end = args.stop
+    say(f"continuing the cycles to {args.param} = {end:g} (compiling the shooting "
+        "problem: cached on disk for the next run)")
+    families = [continue_cycles(model, args.param, guess, end, settings=settings,
+                                steps=args.steps, segments=args.segments, bounds=(lo, hi))]
+    _summary(families[0], args.param, "cycles")
+    if args.doubling and families[0].period_doublings:
+        pd = families[0].period_doublings[0]
+        say(f"switching onto the doubled cycles at {args.param} = {pd['param']:.10g}")
+        families.append(continue_cycles(model, args.param, pd, end, settings=settings,
+                                        bounds=(lo, hi)))
+        _summary(families[1], args.param, "doubled cycles")
+    wrote = []
+    if args.out:
+        write_csv(args.out, cycle_rows(families))
+        wrote.append(args.out)
+    if args.events:
+        write_json(args.events, {
+            "equilibria": eq.event_list() if eq is not None and int(eq.count) else [],
+            "cycles": [{"family": i + 1, "folds": cb.folds,
+                        "period_doublings": cb.period_doublings,
+                        "neimark_sackers": cb.neimark_sackers}
+                       for i, cb in enumerate(families)]})
+        wrote.append(args.events)
+    if args.plot:
+        from ..plot import cycle_diagram
+
+        cycle_diagram(eq if eq is not None and int(eq.count) else None, families, state,
+                      model=model, path=args.plot)
+        wrote.append(args.plot)
+    if wrote:
+        print("wrote " + ", ".join(wrote))
+    return 0 if len(families[0].param) else 2
+
+
+def register(sub) -> None:
+    """Add the ``cycles`` subcommand to the ``jaxpursuit`` parser."""
+    c = sub.add_parser(
+        "cycles",
+        help="continue a family of periodic orbits (from a Hopf point or an orbit)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Continue a family of periodic orbits in one parameter by shooting,\n"
+        "with the Floquet multipliers of every cycle, folds of cycles, period\n"
+        "doublings and Neimark-Sacker points. The first cycle comes from the K-th\n"
+        "Hopf point of the equilibrium branch on [--from, --to] (--hopf K, the default\n"
+        "K = 1) or from a trajectory started at --orbit that returns to its section\n"
+        "(at --from).",
+        epilog="examples:\n"
+        "  jaxpursuit cycles --model FILE.py:vdp --param mu --from -0.5 --to 1 "
+        "--out cycles.csv --plot cycles.png\n"
+        "  jaxpursuit cycles --model FILE.py:roessler --param c --from 2.5 --to 3.2 "
+        "--orbit x=1 --orbit y=1 --orbit z=0 --transient 200 --doubling\n"
+        "Exit status 2 when no cycle converges.",
+    )
+    add_model_option(c)
+    c.add_argument("--param", required=True, help="the continued parameter")
+    c.add_argument("--from", dest="start", type=float, required=True,
+                   help="one end of the parameter range (with --orbit: the orbit's value)")
+    c.add_argument("--to", dest="stop", type=float, required=True,
+                   help="the other end of the range")
+    add_parameter_options(c)
+    c.add_argument("--hopf", type=int, default=None, metavar="K",
+                   help="start from the K-th Hopf point of the equilibrium branch (default 1)")
+    c.add_argument("--orbit", action="append", metavar="STATE=VALUE",
+                   help="start from the orbit through this point instead (every state)")
+    c.add_argument("--transient", type=float, default=0.0,
+                   help="with --orbit: time integrated first to settle on the cycle")
+    c.add_argument("--span", type=float, default=100.0,
+                   help="with --orbit: the longest time searched for a return (100)")
+    c.add_argument("--doubling", action="store_true",
+                   help="switch onto the doubled cycles at the first period doubling")
+    c.add_argument("--steps", type=int, default=200,
+                   help="fixed 8th-order Runge-Kutta steps per period (200)")
+    c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
+    c.add_argument("--state", help="the state of the diagram (default: the first)")
+    c.add_argument("--ds", type=float, default=0.01, help="initial step (0.01)")
+    c.add_argument("--ds-max", type=float, default=None,
+                   help="largest step (default 0.05 per unit of |to - from|)")
+    c.add_argument("--max-steps", type=int, default=200, help="cycles at most (200)")
+    c.add_argument("--out", help="cycles CSV (one row per cycle)")
+    c.add_argument("--events", help="events JSON (equilibria and cycles)")
+    c.add_argument("--plot", help="bifurcation diagram with the cycles (.png, .pdf, .svg)")
+    c.set_defaults(func=cmd_cycles)
