@@ -75,7 +75,7 @@ def run(quick=False, full=False):
     # grid doubling at a fixed chunk (cost should be linear in points once chunks are full)
     # (quick: the sweep benchmark's chunk of 4096, compiled already; no chunk-size scan)
     chunk = 4096 if quick else 1024
-    sizes = [64, 128] if quick else [32, 64, 128, 256, 512] if full else [32, 64, 128, 256]
+    sizes = [32, 64] if quick else [32, 64, 128, 256, 512] if full else [32, 64, 128, 256]
     doubling = []
     for n in sizes:
         doubling.append(_timed_sweep(n, chunk, 1 if n >= 512 else 3))
@@ -83,7 +83,7 @@ def run(quick=False, full=False):
         print(f"  grid {n}x{n} chunk {chunk}: {r['median_s']:.3f} s, "
               f"{r['us_per_point']:.1f} us/point", flush=True)
     # chunk size at a fixed grid (each chunk size is its own compilation)
-    n_c = 128
+    n_c = sizes[-1] if quick else 128
     chunks = [4096] if quick else [256, 1024, 4096, 16384]
     by_chunk = []
     for c in chunks:

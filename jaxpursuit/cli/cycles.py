@@ -159,7 +159,8 @@ def cmd_cycles(args) -> int:
         from ..plot import cycle_diagram
 
         cycle_diagram(eq if eq is not None and int(eq.count) else None, families, state,
-                      model=model, path=args.plot)
+                      model=model, path=args.plot,
+                      names=["cycles", "doubled cycles"][: len(families)])
         wrote.append(args.plot)
     if wrote:
         print("wrote " + ", ".join(wrote))

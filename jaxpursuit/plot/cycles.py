@@ -12,12 +12,14 @@ from .diagram import bifurcation_diagram
 __all__ = ["cycle_diagram"]
 
 C = style.COLORS
+#: one colour per cycle family (the equilibria keep black and the unstable-count colours)
+FAMILY_COLORS = (C["green"], C["sky"], C["orange"])
 #: cycle families: stable solid, unstable dotted; folds of cycles and period doublings
 CYCLE_STYLE = {
-    "stable": dict(color=C["green"], ls="-", lw=1.3),
-    "unstable": dict(color=C["orange"], ls=(0, (1.2, 1.4)), lw=1.3),
+    "stable": dict(ls="-", lw=1.3),
+    "unstable": dict(ls=(0, (1.2, 1.4)), lw=1.3),
     "fold": dict(marker="s", color=C["vermillion"], code="LPC", label="fold of cycles"),
-    "period_doubling": dict(marker="h", color=C["sky"], code="PD", label="period doubling"),
+    "period_doubling": dict(marker="h", color=C["yellow"], code="PD", label="period doubling"),
     "neimark_sacker": dict(marker="p", color=C["purple"], code="NS",
                            label="Neimark-Sacker (torus)"),
 }
@@ -33,10 +35,12 @@ def _runs(flags):
     return out
 
 
-def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=None):
+def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=None,
+                  names=None):
     """One panel: the equilibrium branch (as :func:`bifurcation_diagram`, with its unstable
     counts and events) and each cycle family as two curves, the maximum and the minimum of
-    ``state`` over the orbit, stable solid and unstable dotted, with folds of cycles (LPC)
+    ``state`` over the orbit, one colour per family, stable solid and unstable dotted,
+    with folds of cycles (LPC)
     period doublings (PD) and Neimark-Sacker points (NS) marked on the maximum curve.
 
     Arguments:
@@ -47,6 +51,7 @@ def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=N
         model: the model, for units in the labels.
         path: write the figure there (``.png``, ``.pdf``, ``.svg``).
         title: figure title.
+        names: the families' names in the legend (default ``cycles 1``, ``cycles 2``, ...).
 
     Returns:
         the matplotlib figure.
@@ -73,15 +78,19 @@ def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=N
     if old is not None:
         old.remove()
     present = set()
-    for cb in cycles:
+    names = list(names or [f"cycles {i + 1}" for i in range(len(cycles))])
+    for f, cb in enumerate(cycles):
+        color = FAMILY_COLORS[f % len(FAMILY_COLORS)]
         j = cb.model.base_model.states.index(state)
         P = np.asarray(cb.param)
+        if len(P):
+            handles.append(plt.Line2D([], [], color=color, lw=1.3,
+                                      label=f"{names[f]}: max and min of {state}"))
         for i0, i1, stable in _runs(np.asarray(cb.stable)):
             sty = CYCLE_STYLE["stable" if stable else "unstable"]
             present.add("stable" if stable else "unstable")
             for Y in (cb.state_max[:, j], cb.state_min[:, j]):
-                ax.plot(P[i0:i1], Y[i0:i1], color=sty["color"], ls=sty["ls"], lw=sty["lw"],
-                        zorder=3)
+                ax.plot(P[i0:i1], Y[i0:i1], color=color, ls=sty["ls"], lw=sty["lw"], zorder=3)
         for kind, evs in (("fold", cb.folds), ("period_doubling", cb.period_doublings),
                           ("neimark_sacker", cb.neimark_sackers)):
             for e in evs:
@@ -90,11 +99,12 @@ def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=N
                 ax.plot(e["param"], cb.state_max[i, j], ls="none", marker=st["marker"],
                         color=st["color"], mec="k", mew=0.5, ms=6, zorder=5)
                 present.add(kind)
-    labels = {"stable": "stable cycles (max and min)", "unstable": "unstable cycles"}
-    for k in ("stable", "unstable"):
+    labels = {"stable": "stable cycles", "unstable": "unstable cycles"}
+    # solid is stable as on the equilibria: said only where dotted (unstable) cycles show
+    for k in ("stable", "unstable") if "unstable" in present else ():
         if k in present:
             s = CYCLE_STYLE[k]
-            handles.append(plt.Line2D([], [], color=s["color"], ls=s["ls"], lw=s["lw"],
+            handles.append(plt.Line2D([], [], color=C["black"], ls=s["ls"], lw=s["lw"],
                                       label=labels[k]))
     for k in ("fold", "period_doubling", "neimark_sacker"):
         if k in present:
