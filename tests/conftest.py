@@ -15,6 +15,13 @@ if "JAXPURSUIT_CACHE" not in os.environ:
     os.environ["JAXPURSUIT_CACHE"] = _CACHE
     atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)  # by the process that made it
 
+# glibc's per-thread malloc arenas keep freed memory of XLA's compiler threads: two arenas
+# per process (the workers of pytest-xdist and the subprocesses the tests start inherit
+# it) keep the suite's peak memory that of what is alive, not of what was ever allocated.
+os.environ.setdefault("MALLOC_ARENA_MAX", "2")
+
+import gc  # noqa: E402
+
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -35,6 +42,7 @@ def _release_compiled_programs():
     it): the suite's memory stays that of one module, not of all of them."""
     yield
     jax.clear_caches()
+    gc.collect()
 
 
 def valid(b):
