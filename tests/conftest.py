@@ -4,6 +4,7 @@ import atexit
 import math
 import os
 import shutil
+import sys
 import tempfile
 
 # Hermetic tests: a compilation cache of this test session only (never the user's
@@ -42,6 +43,13 @@ def _release_compiled_programs():
     it): the suite's memory stays that of one module, not of all of them."""
     yield
     jax.clear_caches()
+    # and the package's own memo tables (problems, jitted wrappers, curve systems), which
+    # hold traced functions alive past the module that made them
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("jaxpursuit"):
+            for obj in list(vars(mod).values()):
+                if callable(getattr(obj, "cache_clear", None)):
+                    obj.cache_clear()
     gc.collect()
 
 
