@@ -27,7 +27,7 @@ __all__ = ["register"]
 MAX_BUFFER = 1_000_000
 
 
-def _check_buffer(max_steps: int, n: int) -> None:
+def check_buffer(max_steps: int, n: int) -> None:
     """Refuse a point buffer that cannot fit before anything is compiled: each point holds
     the parameter, ``n`` states, ``n`` complex eigenvalues and two integers, and XLA keeps a
     few copies of the buffers while it runs."""
@@ -40,7 +40,32 @@ def _check_buffer(max_steps: int, n: int) -> None:
                          "branch, or continue it in pieces with --from at the last point)")
 
 
-def _default_ds_max(start: float, stop: float) -> float:
+def check_branch_args(args) -> None:
+    """The checks ``continue`` and ``cycles`` share, before anything is compiled: the
+    output files (``--out`` CSV, ``--events`` JSON, ``--plot`` figure) and the range
+    ``--from``/``--to``."""
+    check_output(args.out, "--out", (".csv",))
+    check_output(args.events, "--events", (".json",))
+    check_output(args.plot, "--plot", FIGURE_EXTS)
+    for name, v in (("--from", args.start), ("--to", args.stop)):
+        if not math.isfinite(v):
+            raise ParseError(f"{name} must be a finite number, got {v}")
+    if args.start == args.stop:
+        raise ParseError(f"--from and --to are both {args.start:g}: give a range to continue "
+                         "over")
+
+
+def branch_sets(args, model) -> dict:
+    """``--param-set`` and ``--set`` values of ``model``, checked against ``--param``."""
+    sets = parse_sets(args.set, model, args.param_set)
+    model.check_name(args.param)
+    if args.param in sets:
+        raise ParseError(f"--set {args.param}=... conflicts with --param {args.param}: "
+                         "the continuation parameter is given by --from/--to")
+    return sets
+
+
+def default_ds_max(start: float, stop: float) -> float:
     """0.05 per unit of the parameter's range, at least 0.05: a branch over a range of 28
     (Lorenz from rho = 2 to 30) gets steps of 1.4 instead of 0.05."""
     return 0.05 * max(1.0, abs(stop - start))
@@ -87,23 +112,11 @@ def cmd_continue(args) -> int:
     )
     from ..models import get_model
 
-    check_output(args.out, "--out", (".csv",))
-    check_output(args.events, "--events", (".json",))
-    check_output(args.plot, "--plot", FIGURE_EXTS)
-    for name, v in (("--from", args.start), ("--to", args.stop)):
-        if not math.isfinite(v):
-            raise ParseError(f"{name} must be a finite number, got {v}")
-    if args.start == args.stop:
-        raise ParseError(f"--from and --to are both {args.start:g}: give a range to continue "
-                         "over")
+    check_branch_args(args)
     model = get_model(args.model)
-    _check_buffer(args.max_steps, model.n)
-    sets = parse_sets(args.set, model, args.param_set)
-    model.check_name(args.param)
-    if args.param in sets:
-        raise ParseError(f"--set {args.param}=... conflicts with --param {args.param}: "
-                         "the continuation parameter is given by --from/--to")
-    ds_max = args.ds_max if args.ds_max is not None else _default_ds_max(args.start, args.stop)
+    check_buffer(args.max_steps, model.n)
+    sets = branch_sets(args, model)
+    ds_max = args.ds_max if args.ds_max is not None else default_ds_max(args.start, args.stop)
     settings = Settings(ds=min(args.ds, ds_max) if ds_max > 0 else args.ds, ds_max=ds_max,
                         ds_min=args.ds_min, max_steps=args.max_steps, newton_tol=args.tol)
     settings.check()

@@ -8,18 +8,15 @@ import argparse
 import math
 
 from ._common import (
-    FIGURE_EXTS,
     ParseError,
     add_model_option,
     add_parameter_options,
-    check_output,
     parse_pairs,
-    parse_sets,
     say,
     write_csv,
     write_json,
 )
-from .continuation import _check_buffer, _default_ds_max
+from .continuation import branch_sets, check_branch_args, check_buffer, default_ds_max
 
 __all__ = ["register", "cycle_rows"]
 
@@ -65,14 +62,7 @@ def cmd_cycles(args) -> int:
     from ..cycles import continue_cycles, from_hopf, from_orbit
     from ..models import get_model
 
-    check_output(args.out, "--out", (".csv",))
-    check_output(args.events, "--events", (".json",))
-    check_output(args.plot, "--plot", FIGURE_EXTS)
-    for name, v in (("--from", args.start), ("--to", args.stop)):
-        if not math.isfinite(v):
-            raise ParseError(f"{name} must be a finite number, got {v}")
-    if args.start == args.stop:
-        raise ParseError(f"--from and --to are both {args.start:g}: give a range")
+    check_branch_args(args)
     if args.hopf is not None and args.orbit:
         raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
     if args.hopf is not None and args.hopf < 1:
@@ -83,11 +73,8 @@ def cmd_cycles(args) -> int:
     if args.transient < 0 or not math.isfinite(args.transient):
         raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
     model = get_model(args.model)
-    _check_buffer(args.max_steps, model.n * args.segments + 1)
-    sets = parse_sets(args.set, model, args.param_set)
-    model.check_name(args.param)
-    if args.param in sets:
-        raise ParseError(f"--set {args.param}=... conflicts with --param {args.param}")
+    check_buffer(args.max_steps, model.n * args.segments + 1)
+    sets = branch_sets(args, model)
     model.parameters({**sets, args.param: args.start})
     orbit = parse_pairs(args.orbit, "--orbit", "STATE", "x=2") or None
     if orbit is not None:
@@ -100,7 +87,7 @@ def cmd_cycles(args) -> int:
     if state not in model.states:
         raise ParseError(f"--state {state!r} is not a state of {model.name} "
                          f"({', '.join(model.states)})")
-    ds_max = args.ds_max if args.ds_max is not None else _default_ds_max(args.start, args.stop)
+    ds_max = args.ds_max if args.ds_max is not None else default_ds_max(args.start, args.stop)
     settings = Settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
     settings.check()
     lo, hi = min(args.start, args.stop), max(args.start, args.stop)
