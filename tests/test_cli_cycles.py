@@ -40,6 +40,7 @@ def vdp(tmp_path):
     (["--state", "q"], "'q' is not a state"),
     (["--steps", "4"], "--steps >= 8"),
     (["--transient", "-1"], "--transient"),
+    (["--max-period", "nan"], "--max-period"),
     (["--out", "c.txt"], ".csv"),
 ])
 def test_cycles_argument_errors(vdp, capsys, extra, msg):

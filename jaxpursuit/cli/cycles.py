@@ -44,7 +44,9 @@ def _summary(cb, param: str, name: str) -> None:
         print(f"{name}: no cycle (the first one did not converge: {cb.branch.message})")
         return
     st = np.asarray(cb.stable)
-    print(f"{name}: {cb.branch.message}; {n} cycles, {param} from {cb.param[0]:.10g} to "
+    msg = ("period_unbounded: the period reached --max-period" if cb.status == "period_unbounded"
+           else cb.branch.message)
+    print(f"{name}: {msg}; {n} cycles, {param} from {cb.param[0]:.10g} to "
           f"{cb.param[-1]:.10g}, period {cb.period[0]:.10g} to {cb.period[-1]:.10g}, "
           f"{int(st.sum())} stable; largest |trivial multiplier - 1| = "
           f"{float(np.max(cb.trivial_error)):.1e}")
@@ -70,6 +72,9 @@ def cmd_cycles(args) -> int:
     if args.steps < 8 or args.segments < 1 or args.steps < args.segments:
         raise ParseError(f"need --steps >= 8 and 1 <= --segments <= --steps, got "
                          f"{args.steps}, {args.segments}")
+    if args.max_period is not None and not (math.isfinite(args.max_period)
+                                            and args.max_period > 0):
+        raise ParseError(f"--max-period must be a finite period > 0, got {args.max_period}")
     if args.transient < 0 or not math.isfinite(args.transient):
         raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
     model = get_model(args.model)
@@ -121,14 +126,18 @@ def cmd_cycles(args) -> int:
         end = args.stop
     say(f"continuing the cycles to {args.param} = {end:g} (compiling the shooting "
         "problem: cached on disk for the next run)")
+    if args.max_period is not None and not args.max_period > guess.period:
+        raise ParseError(f"--max-period {args.max_period:g} must exceed the first cycle's "
+                         f"period {guess.period:g}")
     families = [continue_cycles(model, args.param, guess, end, settings=settings,
-                                steps=args.steps, segments=args.segments, bounds=(lo, hi))]
+                                steps=args.steps, segments=args.segments, bounds=(lo, hi),
+                                max_period=args.max_period)]
     _summary(families[0], args.param, "cycles")
     if args.doubling and families[0].period_doublings:
         pd = families[0].period_doublings[0]
         say(f"switching onto the doubled cycles at {args.param} = {pd['param']:.10g}")
         families.append(continue_cycles(model, args.param, pd, end, settings=settings,
-                                        bounds=(lo, hi)))
+                                        bounds=(lo, hi), max_period=args.max_period))
         _summary(families[1], args.param, "doubled cycles")
     wrote = []
     if args.out:
@@ -190,6 +199,9 @@ def register(sub) -> None:
                    help="with --orbit: the longest time searched for a return (100)")
     c.add_argument("--doubling", action="store_true",
                    help="switch onto the doubled cycles at the first period doubling")
+    c.add_argument("--max-period", type=float, default=None,
+                   help="end the family where its period reaches this (the approach to a "
+                   "homoclinic orbit)")
     c.add_argument("--steps", type=int, default=200,
                    help="fixed 8th-order Runge-Kutta steps per period (200)")
     c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")

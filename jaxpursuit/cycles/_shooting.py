@@ -22,7 +22,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..branch import ContinuationProblem, Level, Settings, continuation, find_equilibrium
+from ..branch import (
+    STATUS,
+    ContinuationProblem,
+    Level,
+    Settings,
+    continuation,
+    find_equilibrium,
+)
 from ..curves import lyapunov1
 from ..models import Model, ModelError, get_model
 from ._flow import flow
@@ -338,7 +345,9 @@ class CycleBranch:
     an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
     ``folds`` (fold-of-cycles events), ``neimark_sackers`` (a complex pair of multipliers
     on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
-    saddle cycles, a real pair ``mu, 1/mu``, are left out) and ``period_doublings`` (the level
+    saddle cycles, a real pair ``mu, 1/mu``, are left out), ``status`` (the engine's status
+    name, or ``period_unbounded`` where the period reached ``max_period``: the family ends
+    there, at a homoclinic orbit or a saddle-node on the cycle) and ``period_doublings`` (the level
     ``det(M + I) = 0``), as event dicts.
     """
 
@@ -355,6 +364,7 @@ class CycleBranch:
     folds: list
     period_doublings: list
     neimark_sackers: list = field(default_factory=list)
+    status: str = ""
 
     def rows(self) -> list[dict]:
         """One dict per cycle: parameter, period, min/max of each state, stability and the
@@ -404,7 +414,17 @@ def _ns_level(sm: Model):
     return Level(NS_EXPR, ns, touch=False)
 
 
-def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker):
+PERIOD_EXPR = "period=max_period"
+
+
+def _period_level(max_period: float):
+    def g(u, p):
+        return u[-1] - max_period
+    g.__name__ = PERIOD_EXPR
+    return Level(PERIOD_EXPR, g, touch=False)
+
+
+def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker, max_period=None):
     """The user's levels, then the period-doubling and Neimark-Sacker tests (each by
     default for three or more states: in the plane the one nontrivial multiplier is
     ``exp(int div f dt) > 0``)."""
@@ -412,13 +432,15 @@ def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker):
     pd = n >= 3 if period_doubling is None else period_doubling
     ns = n >= 3 if neimark_sacker is None else neimark_sacker
     return (tuple(levels) + ((_pd_level(sm),) if pd else ())
-            + ((_ns_level(sm),) if ns and n >= 3 else ()))
+            + ((_ns_level(sm),) if ns and n >= 3 else ())
+            + ((_period_level(float(max_period)),) if max_period is not None else ()))
 
 
 def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,
                     steps: int = 200, segments: int = 1, direction=1,
                     period_doubling: bool | None = None, levels=(), bounds=None,
-                    neimark_sacker: bool | None = None) -> CycleBranch:
+                    neimark_sacker: bool | None = None,
+                    max_period: float | None = None) -> CycleBranch:
     """Continue the family of cycles through ``guess`` in ``param`` towards ``stop``.
 
     The start ``(x0, T)`` is corrected by Newton at ``guess.value``; the section is fixed
@@ -447,6 +469,9 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
             default: for three or more states.
         bounds: ``(lo, hi)`` parameter interval, as in :func:`jaxpursuit.continuation`
             (for a family that turns back at a fold).
+        max_period: end the family where its period reaches this value (refined), with
+            the status ``period_unbounded``: the approach to a homoclinic orbit or to a
+            saddle-node on the cycle, where the period grows without bound.
 
     Returns:
         a :class:`CycleBranch`.
@@ -454,7 +479,7 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     model = get_model(model)
     if isinstance(guess, dict):
         return _doubled(model, param, guess, stop, settings, direction, period_doubling,
-                        levels, bounds, neimark_sacker)
+                        levels, bounds, neimark_sacker, max_period)
     others = {k: v for k, v in guess.params.items() if k != param}
     p0 = model.parameters({**others, param: guess.value})
     x = jnp.asarray(guess.x, jnp.float64)
@@ -466,28 +491,43 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
     sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
                         segments=segments, guess=tuple(np.asarray(u0)))
-    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker)
+    if max_period is not None and not (math.isfinite(max_period)
+                                       and max_period > guess.period):
+        raise ModelError(f"max_period = {max_period} must be a finite period above the "
+                         f"first cycle's ({guess.period:g})")
+    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
     prob = ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
     b = continuation(prob, guess.value, stop, params=others, x0=u0,
                      settings=settings or Settings(), direction=direction, bounds=bounds)
-    return describe(sm, b, others)
+    return describe(sm, b, others, max_period=max_period)
 
 
-def describe(sm: Model, b, params=None) -> CycleBranch:
+def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     """Period, state range and Floquet multipliers of every cycle of a branch of ``sm``.
 
     Arguments:
         sm: a model from :func:`shooting_model`.
         b: a :class:`jaxpursuit.Branch` of ``sm`` (single, not batched).
         params: the parameters other than the continued one.
+        max_period: where the branch's level ``period = max_period`` was reached, the
+            family ends there (status ``period_unbounded``).
 
     Returns:
         a :class:`CycleBranch`.
     """
     n, m, k = _info(sm)
     cnt = int(b.count)
+    status = STATUS[int(b.status)]
+    ends = [e for e in b.event_list() if e["kind"] == "level" and e.get("expr") == PERIOD_EXPR]
+    if max_period is not None and ends:
+        cnt = min(cnt, int(ends[0]["step"]) + 1)
+        status = "period_unbounded"
     P = np.asarray(b.param)[:cnt]
     U = np.asarray(b.x)[:cnt]
+    if status == "period_unbounded":  # the refined end, where the period is max_period
+        P = np.append(P, ends[0]["param"])
+        U = np.vstack([U, np.asarray(list(ends[0]["state"].values()))[None]])
+        cnt += 1
     base = sm.base_model
     name = b.param_name
 
@@ -515,6 +555,8 @@ def describe(sm: Model, b, params=None) -> CycleBranch:
         err[i] = abs(mu[j] - 1.0)
         stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
     ev = b.event_list()
+    if status == "period_unbounded":  # the events up to the end (cnt - 1: the end itself)
+        ev = [e for e in ev if e["step"] < cnt - 1]
     shoot = sm.shooting
     setup = {"x_ref": [float(z) for z in np.asarray(shoot["x_ref"])],
              "v_ref": [float(z) for z in np.asarray(shoot["v_ref"])],
@@ -534,11 +576,11 @@ def describe(sm: Model, b, params=None) -> CycleBranch:
                         "angle": float(np.abs(np.angle(pair[0]))),
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"], pds, nss)
+                       [e for e in ev if e["kind"] == "fold"], pds, nss, status)
 
 
 def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling, levels,
-             bounds, neimark_sacker) -> CycleBranch:
+             bounds, neimark_sacker, max_period) -> CycleBranch:
     """The family of doubled-period cycles born at a period-doubling event: the cycle run
     twice is a solution of the shooting residual of period ``2 T`` for every parameter,
     and at the period doubling that family crosses the doubled cycles' family in a simple
@@ -562,8 +604,8 @@ def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling,
     event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
               "state": dict(zip(sm2.states, (float(z) for z in u2))),
               "direction": list(d2 / np.linalg.norm(d2))}
-    lv = _cycle_levels(sm2, levels, period_doubling, neimark_sacker)
+    lv = _cycle_levels(sm2, levels, period_doubling, neimark_sacker, max_period)
     prob = ContinuationProblem(sm2, param, levels=lv, detect=_DETECT)
     b = continuation(prob, event2, stop, params=others, settings=settings or Settings(),
                      direction=direction, bounds=bounds)
-    return describe(sm2, b, others)
+    return describe(sm2, b, others, max_period=max_period)
