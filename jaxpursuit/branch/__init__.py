@@ -258,8 +258,9 @@ def _switched(problem, settings, event, stop, params, x0, direction, bounds):
     """:func:`continuation` from a branch point onto the other branch through it."""
     if x0 is not None:
         raise ModelError("give either a branch-point event as start or x0, not both")
-    if not (isinstance(stop, (int, float, np.floating, np.integer)) and math.isfinite(stop)):
+    if np.ndim(stop) != 0 or not math.isfinite(float(stop)):
         raise ModelError(f"stop = {stop!r} must be a finite number when starting from an event")
+    stop = float(stop)
     lam = float(event.get("param", math.nan))
     if not math.isfinite(lam):
         raise ModelError("the event has no finite 'param': take it from Branch.event_list()")

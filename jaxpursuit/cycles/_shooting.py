@@ -326,8 +326,10 @@ def from_orbit(model, param: str, value, x, *, params=None, transient: float = 0
             r = [z.real + ts[1] for z in np.roots(c)
                  if abs(z.imag) < 1e-12 and ts[1] - 1e-12 <= z.real + ts[1] <= ts[2] + 1e-12]
             T = r[0] if r else dt * (i - 1 + g[i - 1] / (g[i - 1] - g[i]))
-            xr = flow(model.f, jnp.asarray(x0), T, p, max(1, int(math.ceil(T * steps_per_unit))))
-            if np.linalg.norm(np.asarray(xr) - x0) <= tol * size:
+            # the state there by the same cubic in time (no second integration)
+            xr = np.array([np.polyval(np.polyfit(ts - ts[1], traj[j - 1:j + 3, q], 3), T - ts[1])
+                           for q in range(traj.shape[1])])
+            if np.linalg.norm(xr - x0) <= tol * size:
                 return CycleGuess(param, float(value), x0, float(T), others)
     raise ModelError(f"the orbit did not return within {tol:g} of its start in time {span:g} "
                      "(not periodic here, or a longer period: raise span or the transient)")
@@ -518,7 +520,8 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     n, m, k = _info(sm)
     cnt = int(b.count)
     status = STATUS[int(b.status)]
-    ends = [e for e in b.event_list() if e["kind"] == "level" and e.get("expr") == PERIOD_EXPR]
+    ev = b.event_list()
+    ends = [e for e in ev if e["kind"] == "level" and e.get("expr") == PERIOD_EXPR]
     if max_period is not None and ends:
         cnt = min(cnt, int(ends[0]["step"]) + 1)
         status = "period_unbounded"
@@ -554,7 +557,6 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
         mult[i] = mu
         err[i] = abs(mu[j] - 1.0)
         stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
-    ev = b.event_list()
     if status == "period_unbounded":  # the events up to the end (cnt - 1: the end itself)
         ev = [e for e in ev if e["step"] < cnt - 1]
     shoot = sm.shooting
