@@ -23,6 +23,7 @@ from collections.abc import Callable, Mapping
 import jax
 import numpy as np
 
+from .._compile import jit as _jit
 from .._progress import Progress
 from . import _distributed as _dist
 from ._distributed import IncompleteRun, init_from_env, is_main_process
@@ -253,7 +254,7 @@ def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, part
     if not keep:
         parts = {}
     tag = label if nproc == 1 else f"{label} p{rank}/{nproc}"
-    jfn = jax.jit(fn) if jit else fn
+    jfn = _jit(fn) if jit else fn
     t0 = time.perf_counter()
     # the first group includes the compilation: rates are measured after it
     bar = Progress(tag, N, enabled=bool(progress) and not callable(progress))

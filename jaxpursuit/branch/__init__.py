@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.custom_batching import custom_vmap
 
+from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
 from ._engine import ContinuationProblem, run_batch
 from ._levels import Level, engagement_condition, parse_level
@@ -144,7 +145,7 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
     return run
 
 
-@eqx.filter_jit
+@filter_jit
 def _run(problem, settings, start, stop, given, x0, direction, bounds, both):
     x0, p, start, stop, dir_sign, lo, hi = _lane_args(problem, start, stop, given, x0,
                                                       direction, bounds)
@@ -339,7 +340,7 @@ def continuation_batch(
     return _run_lanes(problem, settings, lanes, axes, direction, both)
 
 
-@eqx.filter_jit
+@filter_jit
 def _run_lanes(problem, settings, lanes, axes, direction, both):
     axes = dict(axes)
     B = next(lanes[k].shape[0] for k, a in axes.items() if a == 0)

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 from jax import lax
 
 from .._bracket import illinois_update, secant_point
+from .._compile import jit
 from ..linalg import cofactor_kernel, complex_pairs, det, eigvals, hopf_test, pair_test, solve_det
 from ..models import Model, ModelError
 from ..stability import classify
@@ -245,27 +246,27 @@ class _Ctx:
         return newton(G, guess, self.s.newton_tol, self.s.max_newton)
 
 
-@functools.partial(jax.jit, static_argnums=(0,))
+@functools.partial(jit, static_argnums=(0,))
 def _point(prob, p, st, u, t, A, bp):
     return _Ctx(prob, p, st)._point(u, t, A, bp)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@functools.partial(jit, static_argnums=(0, 1))
 def _correct_s(prob, regular, p, st, u0, t0, s, guess):
     return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
 
 
-@functools.partial(jax.jit, static_argnums=(0,))
+@functools.partial(jit, static_argnums=(0,))
 def _correct_t(prob, p, st, u0, t0, s, guess, regular):
     return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@functools.partial(jit, static_argnums=(0, 1))
 def _tangent_s(prob, regular, p, st, u, border):
     return _Ctx(prob, p, st)._tangent(u, border, regular)
 
 
-@functools.partial(jax.jit, static_argnums=(0,))
+@functools.partial(jit, static_argnums=(0,))
 def _tangent_t(prob, p, st, u, border, regular):
     return _Ctx(prob, p, st)._tangent(u, border, regular)
 

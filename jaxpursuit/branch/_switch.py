@@ -19,11 +19,11 @@ from ``u* + h t``.
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import filter_jit
 from ..models import ModelError
 from ._engine import ContinuationProblem, _Ctx, _null_vector
 from ._newton import newton
@@ -32,7 +32,7 @@ from ._result import Settings
 __all__ = ["switch_point", "other_tangent"]
 
 
-@eqx.filter_jit
+@filter_jit
 def _branching_data(prob: ContinuationProblem, p: dict, u, d):
     """``(A, s, kernel basis (2, n+1), psi, C, scale)`` at ``u``: the Jacobian, its
     singular values, the 2 x 2 matrix ``C`` of the branching equation, and the size of
@@ -105,7 +105,7 @@ def other_tangent(prob: ContinuationProblem, p: dict, u, direction):
     return tangents[int(np.argmin(cos))], info
 
 
-@eqx.filter_jit
+@filter_jit
 def _first_point(prob: ContinuationProblem, p: dict, st: Settings, u_star, t, h):
     ctx = _Ctx(prob, p, st)
 

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import jit
 from ..branch import (
     EVENT_KINDS,
     STATUS,
@@ -348,7 +349,7 @@ def _extra_columns(model, spec, values, fixed, frees, cont):
         return (jnp.where(w2 > 0, jnp.sqrt(jnp.abs(w2)), jnp.nan),
                 lyapunov1(lambda z: jnp.asarray(F(z, q), jnp.float64), x))
 
-    w, l1 = jax.jit(jax.vmap(one))(X, pv)
+    w, l1 = jit(jax.vmap(one))(X, pv)
     return {"omega_hopf": np.asarray(w), "l1": np.asarray(l1)}
 
 

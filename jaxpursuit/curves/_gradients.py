@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import jit
 from ..branch import ContinuationProblem, Settings, continuation
 from ..branch._engine import K_BOUNDARY, K_FOLD, K_HOPF, K_LEVEL
 from ..branch._newton import newton
@@ -126,7 +127,7 @@ def _value_and_grad(model, spec, param):
     def value_of(q, start, stop):
         return event_location(model, spec, param, q, start, stop)[0]
 
-    return jax.jit(jax.value_and_grad(value_of))
+    return jit(jax.value_and_grad(value_of))
 
 
 def _default_range(model, engage, param, fixed, available, ps):

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import jit
 from ..branch import (
     STATUS,
     ContinuationProblem,
@@ -534,7 +535,7 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     base = sm.base_model
     name = b.param_name
 
-    @jax.jit
+    @jit
     def one(u, value):
         p = base.parameters({**(params or {}), name: value})
         xs, T = _unpack(u, n, m)

@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import jit
 from ..curves import CurveError, curve_settings, default_range, event_curve, limit_curve
 from ..models import get_model
 
@@ -71,7 +72,7 @@ def _on_boundary(model, cur, branch, hold, tol=1e-9):
 
     if n == 0:
         return np.zeros(0, bool)
-    return np.asarray(jax.jit(jax.vmap(one))(X, cols))
+    return np.asarray(jit(jax.vmap(one))(X, cols))
 
 
 def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=None,

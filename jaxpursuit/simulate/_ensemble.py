@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._compile import filter_jit
 from .._progress import Progress
 from ..models import Model, ModelError, get_model
 from ._events import (
@@ -173,7 +174,7 @@ class _Config(eqx.Module):
     lanes: int = eqx.field(static=True)
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve(cfg, q, q_batched, x0, consts, n_valid, t0, t1, save_ts, rtol, atol, root_tol):
     """One chunk: ``x0`` ``(C, n)``, ``q = (params, schedules)`` with the batched leaves of
     leading size ``C``; the first ``n_valid`` lanes are real (the rest is padding)."""

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
 from ._ensemble import ensemble
 from ._events import STATUS, status_message
@@ -96,7 +97,7 @@ class History(eqx.Module):
         return float(np.interp(t, self.t, cols[name]))
 
 
-@eqx.filter_jit
+@filter_jit
 def _derivatives(model, p, schedules, ts, xs):
     def one(t, x):
         q = apply_schedules(p, schedules, t)

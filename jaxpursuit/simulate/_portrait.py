@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import linalg
+from .._compile import jit
 from ..models import Model, ModelError, get_model
 from ..stability import TYPES, classify
 from ._ensemble import ensemble
@@ -109,7 +110,7 @@ def equilibria(model: Model | str, params: Mapping | None = None, guesses=None, 
     xs, oks = [np.asarray(x_cf)[None]], [np.asarray(ok_cf)[None]]
     if guesses is not None:
         g = jnp.asarray(guesses, jnp.float64)
-        xg, okg = jax.jit(jax.vmap(lambda x0: find_equilibrium(model, p, x0, tol=tol)))(g)
+        xg, okg = jit(jax.vmap(lambda x0: find_equilibrium(model, p, x0, tol=tol)))(g)
         xs.append(np.asarray(xg))
         oks.append(np.asarray(okg))
     xs = np.concatenate(xs)
@@ -252,7 +253,7 @@ def portrait_data(
         X, Y = np.meshgrid(gx, gy)
         pts = np.zeros((X.size, 2))
         pts[:, ix], pts[:, iy] = X.ravel(), Y.ravel()
-        F = np.asarray(jax.jit(jax.vmap(lambda x: model.f(x, p)))(jnp.asarray(pts)))
+        F = np.asarray(jit(jax.vmap(lambda x: model.f(x, p)))(jnp.asarray(pts)))
         wx, wy = xlim[1] - xlim[0], ylim[1] - ylim[0]
         U, V = F[:, ix].reshape(X.shape) / wx, F[:, iy].reshape(X.shape) / wy
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import filter_jit
 from ..batch import ChunkStore, Grid, GridError, run_chunked
 from ..branch import (
     STATUS,
@@ -376,7 +377,7 @@ class _Static(eqx.Module):
     rec_idx: tuple = eqx.field(static=True)
 
 
-@eqx.filter_jit
+@filter_jit
 def _chunk(static, vals, fixed, start, stop, settings):
     """One chunk of grid points: a batch of branches and the per-point quantities.
     ``start`` is one number (a scalar) or the lanes' own (an array). Cached across calls by

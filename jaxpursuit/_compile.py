@@ -1,0 +1,88 @@
+"""How the package's programs are compiled: :func:`jit` and :func:`filter_jit` are
+``jax.jit`` and ``equinox.filter_jit`` with the package's XLA compiler options.
+
+The one option is for the CPU. XLA's newer CPU fusion emitters (the default of the JAX
+the package is tested with) build an MLIR context and a pattern set for each fused kernel,
+and a continuation program has several hundred kernels. With the classic elemental
+emitter a branch program compiles in 0.73-0.80 of the time (a sweep chunk in the same
+time), with the same answers and run times (``benchmarks/RESULTS.md``, "Compiler
+options"). The option is given to each program the package compiles at top level: it
+enters the persistent cache's key, leaves ``XLA_FLAGS`` and the user's own programs alone,
+and other backends ignore it. Called inside a transformation (a user's ``jax.jit``, or one
+of the package's programs inside another), a program is inlined into the enclosing one
+and compiled with its options.
+
+``JAXPURSUIT_XLA_DEFAULTS=1`` (before ``import jaxpursuit``) compiles with XLA's own
+defaults instead.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+
+import equinox as eqx
+import jax
+
+__all__ = ["COMPILER_OPTIONS", "jit", "filter_jit"]
+
+
+def _options() -> dict:
+    if os.environ.get("JAXPURSUIT_XLA_DEFAULTS", "").strip().lower() in ("1", "true", "yes", "on"):
+        return {}
+    try:
+        version = tuple(int(v) for v in jax.__version__.split(".")[:3])
+    except ValueError:
+        return {}
+    # the option exists from jaxlib 0.5.3 on (checked in its wheel); older XLA has only
+    # the classic emitter, where passing it would be an error
+    return {"xla_cpu_use_fusion_emitters": False} if version >= (0, 5, 3) else {}
+
+
+#: The XLA compiler options of every program the package compiles.
+COMPILER_OPTIONS: dict = _options()
+
+
+try:  # whether a call happens outside every transformation (JAX has no public name for it)
+    from jax._src.core import trace_state_clean as _trace_state_clean
+except ImportError:  # pragma: no cover - another JAX: traced arguments tell instead
+    _trace_state_clean = None
+
+
+def _top_level(args, kwargs) -> bool:
+    if _trace_state_clean is not None:
+        return _trace_state_clean()
+    return not any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs)))
+
+
+def _dispatch(make, fun, kwargs):
+    """``make(fun, **kwargs)`` compiled with the options where it is called at top level;
+    inside another transformation (the package's own programs, or a user's ``jax.jit``
+    around a package call) it is inlined into the enclosing program, which JAX allows only
+    without compiler options."""
+    options = dict(COMPILER_OPTIONS)
+    plain = make(fun, **kwargs)
+    if not options:
+        return plain
+    top = make(fun, compiler_options=options, **kwargs)
+
+    @functools.wraps(fun)
+    def call(*args, **kw):
+        return (top if _top_level(args, kw) else plain)(*args, **kw)
+
+    return call
+
+
+def jit(fun=None, **kwargs):
+    """``jax.jit`` with :data:`COMPILER_OPTIONS` (usable as a decorator, with or without
+    keyword arguments)."""
+    if fun is None:
+        return functools.partial(jit, **kwargs)
+    return _dispatch(jax.jit, fun, kwargs)
+
+
+def filter_jit(fun=None, **kwargs):
+    """``equinox.filter_jit`` with :data:`COMPILER_OPTIONS`."""
+    if fun is None:
+        return functools.partial(filter_jit, **kwargs)
+    return _dispatch(eqx.filter_jit, fun, kwargs)
