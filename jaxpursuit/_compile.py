@@ -70,6 +70,7 @@ def _dispatch(make, fun, kwargs):
     def call(*args, **kw):
         return (top if _top_level(args, kw) else plain)(*args, **kw)
 
+    call.lower = top.lower  # ahead-of-time lowering, with the options, as jax.jit's
     return call
 
 

@@ -563,8 +563,8 @@ def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_s
     n, S, L = model.n, st.max_steps, len(prob.levels)
     B = x0.shape[0]
     m_cols = C_LEV + 2 * L
-    state, row = jax.vmap(functools.partial(_start, prob))(st, x0, p, start, stop, dir_sign,
-                                                                lo, hi)
+    state, row = _per_lane(functools.partial(_start, prob), B)(st, x0, p, start, stop,
+                                                                dir_sign, lo, hi)
     empty = {
         "U": jnp.full((B, S + 1, n + 1), jnp.nan), "T": jnp.zeros((B, S + 1, n + 1)),
         "TV": jnp.full((B, S + 1, m_cols), jnp.nan),
@@ -579,13 +579,27 @@ def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_s
 
     def body(carry):
         state, buf = carry
-        state, row, idx = jax.vmap(functools.partial(_step, prob))(st, state, p)
+        state, row, idx = _per_lane(functools.partial(_step, prob), B)(st, state, p)
         buf = {k: buf[k].at[lanes, idx].set(row[k]) for k in buf}
         return state, buf
 
     state, buf = lax.while_loop(cond, body, (state, buf))
     buf = {k: v[:, :S] for k, v in buf.items()}
-    return jax.vmap(functools.partial(_finish, prob))(st, state, buf, p)
+    return _per_lane(functools.partial(_finish, prob), B)(st, state, buf, p)
+
+
+def _per_lane(fn, B):
+    """``jax.vmap(fn)`` over the lanes; for a single lane, ``fn`` on it directly (the same
+    computation: a batched while loop with one lane runs the lane's own iterations), which
+    spares the batching of the corrector and refinement loops in tracing and compiling."""
+    if B != 1:
+        return jax.vmap(fn)
+
+    def one(*args):
+        out = fn(*jax.tree.map(lambda z: z[0], args))
+        return jax.tree.map(lambda z: jnp.asarray(z)[None], out)
+
+    return one
 
 
 def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
