@@ -17,7 +17,6 @@ from ..branch import (
     ContinuationProblem,
     Settings,
     continuation,
-    continuation_batch,
     engagement_condition,
     parse_level,
     status_message,
@@ -262,9 +261,13 @@ def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c
     start = jnp.float64(tr(cont, c0))
     stops = jnp.asarray([tr(cont, lo), tr(cont, hi)], jnp.float64)
     fixed_j = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
-    # both halves may use the whole range (a curve that turns back, e.g. at a cusp)
-    B = continuation_batch(prob, start, stops, params=fixed_j, x0=y0, settings=settings,
-                           bounds=(stops[0], stops[1]))
+    # both halves may use the whole range (a curve that turns back, e.g. at a cusp). They
+    # run as two calls of one single-lane program, stacked as a batch of two: a single
+    # lane is traced and compiled without the batching of its loops, and costs less to
+    # compile than the lock-step pair
+    halves = [continuation(prob, start, stops[h], params=fixed_j, x0=y0, settings=settings,
+                           bounds=(stops[0], stops[1])) for h in (0, 1)]
+    B = jax.tree.map(lambda *z: jnp.stack(z), *halves)
     return prob, aug, B, logs, cn
 
 
