@@ -249,7 +249,8 @@ def default_range(model, name, v):
 
 def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c0, lo, hi,
                 settings):
-    """The curve from ``cont = c0`` towards ``lo`` and towards ``hi`` (one batch of two)."""
+    """The curve from ``cont = c0`` towards ``lo`` and towards ``hi`` (two runs of one
+    single-lane program, stacked as a batch of two)."""
     prob, aug = curve_problem(model, spec, frees, cont, extra=extra, levels=levels)
     logs = {k for k in (*frees, cont) if is_log(model.params[k])}
     tr = (lambda k, v: math.log(v) if k in logs else v)
