@@ -8,11 +8,11 @@ from jaxpursuit import _compile
 
 
 def test_options_and_opt_out(monkeypatch):
-    assert _compile.COMPILER_OPTIONS == {"xla_cpu_use_fusion_emitters": False}
+    # (independent of the environment the tests run in)
+    monkeypatch.setenv("JAXPURSUIT_XLA_DEFAULTS", "0")
+    assert _compile._options() == {"xla_cpu_use_fusion_emitters": False}
     monkeypatch.setenv("JAXPURSUIT_XLA_DEFAULTS", "1")
     assert _compile._options() == {}
-    monkeypatch.setenv("JAXPURSUIT_XLA_DEFAULTS", "0")
-    assert _compile._options() == _compile.COMPILER_OPTIONS
 
 
 def test_jit_wrappers_compile_with_the_options(monkeypatch):
