@@ -243,7 +243,9 @@ def register(sub) -> None:
     s.add_argument("--n-save", type=int, default=1001, help="saved points (default 1001)")
     s.add_argument("--rtol", type=float, default=1e-10, help="relative tolerance (1e-10)")
     s.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance (1e-10)")
-    s.add_argument("--solver", default="tsit5", help="tsit5 (default), dopri5, dopri8, bosh3")
+    s.add_argument("--solver", default="tsit5",
+                   help="tsit5 (default), dopri5, dopri8, bosh3; kvaerno3/4/5 for stiff "
+                   "runs (long runs near engagement)")
     s.add_argument("--max-steps", type=int, default=65536, help="most solver steps (65536)")
     s.add_argument("--json", help="write a summary (status, capture time, final state)")
     s.add_argument("--plot", help="figure of the time history (PNG, PDF, SVG)")

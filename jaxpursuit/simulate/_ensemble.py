@@ -1,6 +1,6 @@
 """Ensembles: a batch of initial conditions and parameter values integrated by one compiled
-lane-refilling loop of a diffrax explicit Runge-Kutta solver, with events, parameter schedules
-and per-lane status and statistics."""
+lane-refilling loop of a diffrax Runge-Kutta solver (explicit, or Kvaerno for stiff
+problems), with events, parameter schedules and per-lane status and statistics."""
 
 from __future__ import annotations
 
@@ -35,12 +35,16 @@ from ._schedule import Schedule, apply_schedules, has_knots, schedule_knots
 
 __all__ = ["Ensemble", "ensemble", "SOLVERS", "get_solver", "default_workers", "default_lanes"]
 
-#: Solvers by name (explicit Runge-Kutta with dense output; all adaptive).
+#: Solvers by name (Runge-Kutta with an embedded error estimate and dense output; all
+#: adaptive): explicit ones, and the Kvaerno ESDIRK solvers for stiff problems.
 SOLVERS = {
     "tsit5": diffrax.Tsit5,
     "dopri5": diffrax.Dopri5,
     "dopri8": diffrax.Dopri8,
     "bosh3": diffrax.Bosh3,
+    "kvaerno3": diffrax.Kvaerno3,
+    "kvaerno4": diffrax.Kvaerno4,
+    "kvaerno5": diffrax.Kvaerno5,
 }
 
 
@@ -304,7 +308,7 @@ def ensemble(
 ) -> Ensemble:
     """Integrate a model from a batch of initial conditions (and parameter values) at once.
 
-    One compiled loop of a diffrax explicit Runge-Kutta solver (adaptive step, float64) over
+    One compiled loop of a diffrax Runge-Kutta solver (adaptive step, float64) over
     the whole batch: ``lanes`` trajectories advance side by side, and a lane whose trajectory
     has ended takes the next one from the queue (see :mod:`._integrate`). Each trajectory
     stops at ``t1`` or at its first event; every event is a continuous condition whose
@@ -333,7 +337,8 @@ def ensemble(
             ``event_index`` telling which).
         rtol, atol: the step-size controller's tolerances (traced: no recompilation).
         solver: a diffrax solver or its name (default Tsit5; ``"dopri8"`` for tight
-            tolerances).
+            tolerances; ``"kvaerno5"`` for stiff problems, such as long runs near
+            engagement).
         max_steps: the most steps per lane (status ``max steps`` beyond).
         chunk_size: solve at most this many lanes per call (the last chunk is padded so one
             compiled kernel serves all chunks); default: all at once, or ``N / workers``.

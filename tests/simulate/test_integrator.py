@@ -94,8 +94,9 @@ def test_event_time_is_the_crossing_of_the_interpolant():
     assert float(half.event_x[0, 0]) == pytest.approx(0.5, abs=1e-12)
 
 
-def test_implicit_solver_is_refused_with_a_clear_error():
-    with pytest.raises(ModelError, match="not an explicit Runge-Kutta solver"):
-        sim.ensemble("paper2d", STARTS[:1], t1=1.0, solver=diffrax.Kvaerno5())
+def test_unsupported_solver_is_refused_with_a_clear_error():
+    # implicit solvers other than the Kvaerno (ESDIRK) family have no place in the loop
+    with pytest.raises(ModelError, match="neither an explicit Runge-Kutta solver nor a Kvaerno"):
+        sim.ensemble("paper2d", STARTS[:1], t1=1.0, solver=diffrax.ImplicitEuler())
     with pytest.raises(ModelError, match="lanes must be >= 1"):
         sim.ensemble("paper2d", STARTS[:1], t1=1.0, lanes=0)
