@@ -3,5 +3,6 @@
 import os
 
 # Timings include compilation where they say so: never load programs from a persistent
-# cache left by an earlier run (a benchmark that measures the warm cache sets its own).
-os.environ.setdefault("JAXPURSUIT_CACHE", "off")
+# cache left by an earlier run or named in the environment (a benchmark that measures the
+# warm cache sets its own).
+os.environ["JAXPURSUIT_CACHE"] = "off"

@@ -96,7 +96,11 @@ def run(quick=False, full=False):
               f"s)", flush=True)
     # devices: 1 (this process, same grid and chunk) vs 2 forced host devices (subprocess)
     one = next(r for r in doubling if r["grid"] == n_c)
-    two = devices_run(n_c, chunk, 2 if quick else 3, 2)
+    if quick:  # a fresh process compiling the sharded program: most of this member's time
+        return {"doubling": doubling, "chunk": by_chunk, "devices": {
+            "grid": n_c, "chunk": chunk, "one_device_s": one["median_s"],
+            "skipped": "not in --quick (the slow tests check the two-device sweep bit for bit)"}}
+    two = devices_run(n_c, chunk, 3, 2)
     if two["devices"] != 2:
         raise RuntimeError(f"forced 2 host devices, got {two['devices']}")
     dev = {"grid": n_c, "chunk": chunk, "one_device_s": one["median_s"],
@@ -122,6 +126,9 @@ def show(res):
         print(f"{r['chunk']:<20}{r['median_s']:>9.3f}{r['us_per_point']:>10.1f}"
               f"{r['first_s']:>16.1f}")
     d = res["devices"]
+    if d.get("skipped"):
+        print(f"devices: {d['skipped']}")
+        return
     print(f"devices ({n}x{n}, chunk {d['chunk']}): 1 device {d['one_device_s']:.3f} s, 2 forced "
           f"host devices {d['two_devices_s']:.3f} s -> speedup {d['speedup']:.2f} on "
           f"{d['cores']} cores")

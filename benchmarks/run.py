@@ -110,7 +110,7 @@ def summary_rows(rec):
             for x in g["rows"][1:]:
                 rows.append((f"sweep {g['grid']}^2 per point", f"{ours['us_per_point']:.1f} us",
                              x["name"], f"{x['us_per_point']:.1f} us", x["ratio"]))
-    if "scaling" in r:
+    if "scaling" in r and not r["scaling"]["devices"].get("skipped"):
         d = r["scaling"]["devices"]
         rows.append((f"sweep {d['grid']}^2, 2 host devices", f"{d['two_devices_s']:.3f} s",
                      "1 device", f"{d['one_device_s']:.3f} s", d["speedup"]))
@@ -199,9 +199,12 @@ def markdown(rec):
         for x in s["chunk"]:
             L.append(f"| {x['chunk']} | {x['median_s']:.3f} s | {x['us_per_point']:.1f} us | "
                      f"{x['first_s']:.1f} s |")
-        L += ["", f"Devices ({d['grid']} x {d['grid']}, chunk {d['chunk']}): 1 device "
-              f"{d['one_device_s']:.3f} s, 2 forced host devices {d['two_devices_s']:.3f} s "
-              f"(speedup {d['speedup']:.2f} on {d['cores']} cores).", ""]
+        if d.get("skipped"):
+            L += ["", f"Devices: {d['skipped']}.", ""]
+        else:
+            L += ["", f"Devices ({d['grid']} x {d['grid']}, chunk {d['chunk']}): 1 device "
+                  f"{d['one_device_s']:.3f} s, 2 forced host devices {d['two_devices_s']:.3f} s "
+                  f"(speedup {d['speedup']:.2f} on {d['cores']} cores).", ""]
     if "profile" in r:
         p = r["profile"]
         L += [f"#### Where the sweep's time goes ({p['grid']} x {p['grid']}, one chunk of "
