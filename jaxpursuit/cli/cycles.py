@@ -130,8 +130,8 @@ def cmd_cycles(args) -> int:
         raise ParseError(f"--max-period {args.max_period:g} must exceed the first cycle's "
                          f"period {guess.period:g}")
     families = [continue_cycles(model, args.param, guess, end, settings=settings,
-                                steps=args.steps, segments=args.segments, bounds=(lo, hi),
-                                max_period=args.max_period)]
+                                steps=args.steps, segments=args.segments, method=args.method,
+                                bounds=(lo, hi), max_period=args.max_period)]
     _summary(families[0], args.param, "cycles")
     if args.doubling and families[0].period_doublings:
         pd = families[0].period_doublings[0]
@@ -203,7 +203,10 @@ def register(sub) -> None:
                    help="end the family where its period reaches this (the approach to a "
                    "homoclinic orbit)")
     c.add_argument("--steps", type=int, default=200,
-                   help="fixed 8th-order Runge-Kutta steps per period (200)")
+                   help="fixed Runge-Kutta steps per period (200)")
+    c.add_argument("--method", choices=("rk8", "kvaerno5"), default="rk8",
+                   help="the flow's integrator: rk8 (explicit 8th order, default) or "
+                   "kvaerno5 (implicit, for stiff cycles)")
     c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
     c.add_argument("--state", help="the state of the diagram (default: the first)")
     c.add_argument("--ds", type=float, default=0.01, help="initial step (0.01)")

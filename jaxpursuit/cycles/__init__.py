@@ -8,7 +8,8 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 - :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
   and stability (:class:`CycleBranch`).
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
-- :func:`flow`: the differentiable fixed-step 8th-order RK flow used throughout.
+- :func:`flow`: the differentiable fixed-step RK flow used throughout (explicit 8th order,
+  or the implicit Kvaerno5 for stiff cycles).
 """
 
 from ._flow import flow

@@ -1,6 +1,13 @@
-"""The flow of ``dx/dt = f(x, p)`` by fixed-step 8th-order Runge-Kutta (Dormand-Prince
-coefficients), written as a ``lax.scan`` so that ``jax.jacfwd`` differentiates it exactly
-(the derivative of the discrete map, not an approximation of it)."""
+"""The flow of ``dx/dt = f(x, p)`` by a fixed-step Runge-Kutta method, written as a
+``lax.scan`` so that ``jax.jacfwd`` differentiates it exactly (the derivative of the
+discrete map, not an approximation of it).
+
+Two methods (:data:`METHODS`): ``"rk8"``, explicit 8th order (Dormand-Prince coefficients),
+and ``"kvaerno5"``, the implicit (ESDIRK, L-stable) 5th-order Kvaerno tableau for stiff
+cycles, whose step is bounded by accuracy, not by the fastest decay rate. Its implicit
+stages are solved by a fixed number of simplified Newton iterations with the Jacobian at
+the step's start, so the discrete map stays one straight-line program that forward-mode
+autodiff differentiates like the explicit one."""
 
 from __future__ import annotations
 
@@ -18,6 +25,19 @@ for _i, _row in enumerate(_TAB.a_lower):
 _B = np.asarray(_TAB.b_sol, np.float64)
 _C = np.concatenate([[0.0], np.asarray(_TAB.c, np.float64)])
 
+_KV = diffrax.Kvaerno5.tableau
+_KS = len(_KV.c) + 1
+_KA = np.zeros((_KS, _KS))  # the strictly lower part; the diagonal is _GAMMA
+for _i, _row in enumerate(_KV.a_lower):
+    _KA[_i + 1, : len(_row)] = np.asarray(_row, np.float64)
+_KB = np.asarray(_KV.b_sol, np.float64)
+_GAMMA = float(_KV.a_diagonal[1])
+#: Simplified Newton iterations per implicit stage (fixed, so that the map is smooth).
+NEWTON_ITERS = 8
+
+#: The fixed-step methods of :func:`flow`.
+METHODS = ("rk8", "kvaerno5")
+
 
 def _rk_step(g, x, h):
     """One explicit RK step of ``dx/ds = g(x)`` with step ``h``. The stages are a
@@ -32,7 +52,29 @@ def _rk_step(g, x, h):
     return x + h * (jnp.asarray(_B) @ ks)
 
 
-def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False):
+def _esdirk_step(g, x, h):
+    """One Kvaerno5 step of ``dx/ds = g(x)``: the first stage explicit, each later stage
+    ``k_i = g(x + h (sum_j a_ij k_j + gamma k_i))`` by :data:`NEWTON_ITERS` simplified Newton
+    iterations with ``I - gamma h J(x)``, started from the previous stage."""
+    A = jnp.asarray(_KA)
+    J = jax.jacfwd(g)(x)
+    Minv = jnp.linalg.inv(jnp.eye(x.shape[0], dtype=x.dtype) - _GAMMA * h * J)
+
+    def stage(i, ks):
+        base = x + h * (A[i] @ ks)
+
+        def newton(_, k):
+            return k - Minv @ (k - g(base + _GAMMA * h * k))
+
+        return ks.at[i].set(jax.lax.fori_loop(0, NEWTON_ITERS, newton, ks[i - 1]))
+
+    ks = jnp.zeros((_KS,) + x.shape, x.dtype).at[0].set(g(x))
+    ks = jax.lax.fori_loop(1, _KS, stage, ks)
+    return x + h * (jnp.asarray(_KB) @ ks)
+
+
+def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False,
+         method: str = "rk8"):
     """The state at time ``T`` from ``x0`` under ``dx/dt = f(x, p)``, integrated in the
     scaled time ``s in [t0, t1]`` (``dx/ds = T f(x, p)``) so that ``T`` enters as a
     smooth coefficient and is differentiated like the state.
@@ -46,6 +88,8 @@ def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False):
         t0, t1: the scaled-time interval (``0, 1`` for the whole span; a sub-interval for
             one segment of multiple shooting).
         record: also return the states after every step.
+        method: ``"rk8"`` (explicit, the default) or ``"kvaerno5"`` (implicit, for stiff
+            problems); static.
 
     Returns:
         the end state ``(n,)``; with ``record``, also the ``(steps + 1, n)`` states.
@@ -56,8 +100,10 @@ def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False):
     def g(x):
         return T * jnp.asarray(f(x, p), jnp.float64)
 
+    step = {"rk8": _rk_step, "kvaerno5": _esdirk_step}[method]
+
     def body(x, _):
-        y = _rk_step(g, x, h)
+        y = step(g, x, h)
         return y, (y if record else None)
 
     xe, xs = jax.lax.scan(body, x0, None, length=steps)

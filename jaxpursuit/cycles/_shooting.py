@@ -33,7 +33,7 @@ from ..branch import (
 )
 from ..curves import lyapunov1
 from ..models import Model, ModelError, get_model
-from ._flow import flow
+from ._flow import METHODS, flow
 
 # the engine detectors used on the shooting model: folds of cycles, branch points (where
 # the family meets another) and levels; the eigenvalues of dG are no stability test of
@@ -57,7 +57,7 @@ def _unpack(u, n: int, segments: int):
 
 
 def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: int = 200,
-                   segments: int = 1, guess=None) -> Model:
+                   segments: int = 1, guess=None, method: str = "rk8") -> Model:
     """The shooting residual of ``model``'s cycles as a model whose state is ``(x0, T)``.
 
     Arguments:
@@ -67,10 +67,13 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
             the hyperplane through ``x_ref`` normal to ``v_ref``.
         params: parameter values used to compute the default ``v_ref``.
         v_ref: the normal of the section; default ``f(x_ref, p)`` (the flow direction).
-        steps: fixed 8th-order RK steps over the whole period (split evenly among the
-            segments; static).
+        steps: fixed RK steps over the whole period (split evenly among the segments;
+            static).
         segments: the number of shooting segments (1: single shooting).
         guess: a default start state ``(x0 ..., T)`` of the augmented model.
+        method: the fixed-step integrator of the flow: ``"rk8"`` (explicit 8th order) or
+            ``"kvaerno5"`` (implicit, for stiff cycles: relaxation oscillations, a fast
+            decay beside the orbit); see :mod:`jaxpursuit.cycles._flow`.
 
     Returns:
         a :class:`jaxpursuit.Model` with states ``x_k ...`` (per segment) and ``period``,
@@ -80,6 +83,8 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
     model.check_name(param)
     if segments < 1 or steps < segments:
         raise ModelError(f"need segments >= 1 and steps >= segments, got {segments}, {steps}")
+    if method not in METHODS:
+        raise ModelError(f"unknown shooting method {method!r}; use one of {', '.join(METHODS)}")
     n = model.n
     x_ref = jnp.asarray(x_ref, jnp.float64)
     if x_ref.shape != (n,):
@@ -95,7 +100,8 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
 
     def G(u, p):
         xs, T = _unpack(u, n, segments)
-        ends = jax.vmap(lambda x: flow(model.f, x, T / segments, p, seg_steps))(xs)
+        ends = jax.vmap(lambda x: flow(model.f, x, T / segments, p, seg_steps,
+                                       method=method))(xs)
         match = (ends - jnp.roll(xs, -1, axis=0)).reshape(-1)
         return jnp.concatenate([match, jnp.dot(xs[0] - x_ref, v_ref)[None]])
 
@@ -111,7 +117,7 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
                description=f"shooting residual of the cycles of {model.name}")
     sm.base_model = model
     sm.shooting = {"n": n, "segments": segments, "steps": seg_steps, "x_ref": x_ref,
-                   "v_ref": v_ref}
+                   "v_ref": v_ref, "method": method}
     return sm
 
 
@@ -134,7 +140,8 @@ def monodromy(sm: Model, u, p):
     n, m, k = _info(sm)
     xs, T = _unpack(jnp.asarray(u, jnp.float64), n, m)
     f = sm.base_model.f
-    Js = jax.vmap(lambda x: jax.jacfwd(lambda y: flow(f, y, T / m, p, k))(x))(xs)
+    meth = sm.shooting["method"]
+    Js = jax.vmap(lambda x: jax.jacfwd(lambda y: flow(f, y, T / m, p, k, method=meth))(x))(xs)
     M = jnp.eye(n)
     for i in range(m):
         M = Js[i] @ M
@@ -440,7 +447,7 @@ def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker, max_period
 
 
 def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,
-                    steps: int = 200, segments: int = 1, direction=1,
+                    steps: int = 200, segments: int = 1, method: str = "rk8", direction=1,
                     period_doubling: bool | None = None, levels=(), bounds=None,
                     neimark_sacker: bool | None = None,
                     max_period: float | None = None) -> CycleBranch:
@@ -462,6 +469,8 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         settings: :class:`jaxpursuit.Settings` for the engine.
         steps: RK steps per period (see :func:`shooting_model`).
         segments: shooting segments.
+        method: the flow's integrator, ``"rk8"`` or ``"kvaerno5"`` for stiff cycles (see
+            :func:`shooting_model`; a period-doubling start keeps the event's).
         direction: as in :func:`jaxpursuit.continuation`.
         period_doubling: watch the level ``det(M + I)`` (a multiplier crossing -1);
             default: for models of three or more states (in the plane the multipliers are
@@ -489,11 +498,11 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     if segments == 1:
         pts = x[None]
     else:
-        _, traj = flow(model.f, x, guess.period, p0, steps, record=True)
+        _, traj = flow(model.f, x, guess.period, p0, steps, record=True, method=method)
         pts = traj[:: max(1, steps // segments)][:segments]
     u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
     sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
-                        segments=segments, guess=tuple(np.asarray(u0)))
+                        segments=segments, guess=tuple(np.asarray(u0)), method=method)
     if max_period is not None and not (math.isfinite(max_period)
                                        and max_period > guess.period):
         raise ModelError(f"max_period = {max_period} must be a finite period above the "
@@ -539,7 +548,8 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     def one(u, value):
         p = base.parameters({**(params or {}), name: value})
         xs, T = _unpack(u, n, m)
-        trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True)[1])(xs)
+        trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True,
+                                        method=sm.shooting["method"])[1])(xs)
         flat = trajs.reshape(-1, n)
         return T, flat.min(0), flat.max(0), monodromy(sm, u, p)
 
@@ -564,6 +574,7 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     setup = {"x_ref": [float(z) for z in np.asarray(shoot["x_ref"])],
              "v_ref": [float(z) for z in np.asarray(shoot["v_ref"])],
              "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
+             "method": shoot["method"],
              "params": {k: float(v) for k, v in (params or {}).items()}}
     pds = [{**e, "cycle": setup} for e in ev
            if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
@@ -601,7 +612,8 @@ def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling,
     xs, T = u[: n * m], u[n * m]
     u2 = np.concatenate([xs, xs, [2.0 * T]])
     sm2 = shooting_model(model, param, setup["x_ref"], v_ref=setup["v_ref"],
-                         steps=2 * m * k, segments=2 * m, guess=tuple(u2))
+                         steps=2 * m * k, segments=2 * m, guess=tuple(u2),
+                         method=setup.get("method", "rk8"))
     d = np.asarray(pd["direction"], float)  # (xs, T, p) of the T cycles
     d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
     event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
