@@ -602,6 +602,30 @@ def _per_lane(fn, B):
     return one
 
 
+def _check_critical(kind0, kind, conv, lam):
+    """The refined point of a Hopf or stability-change detector must have an eigenvalue
+    on the imaginary axis. Both are refined on the real part closest to zero, which also
+    jumps (from ``-s`` to ``+s``) where two real eigenvalues ``+-s`` are equally close to
+    zero: a neutral saddle, where the Hopf test vanishes too. When a fold lies in the same
+    step (the unstable count changes there), the bracket may close on that jump instead of
+    a crossing. Such a Hopf point is dropped (it is a neutral saddle: no pair ``+-i w``),
+    and such a stability change is reported as not converged (it lies at the fold)."""
+    re, im = jnp.real(lam), jnp.imag(lam)
+    j = jnp.argmin(jnp.abs(re))
+    scale = 1.0 + jnp.max(jnp.abs(lam))
+    on_axis = jnp.abs(re[j]) <= _AXIS_TOL * scale
+    pair = jnp.abs(im[j]) > 1e-10 * scale
+    kind = jnp.where((kind0 == K_HOPF) & ~(on_axis & pair), 0, kind)
+    conv = jnp.where(kind0 == K_STAB, conv & on_axis, conv)
+    return kind, conv
+
+
+#: How close to the imaginary axis (relative to ``1 + max |lambda|``) the critical
+#: eigenvalue of a refined Hopf point or stability change must be (refined points reach
+#: 1e-12; a neutral saddle's jump is at the saddle's eigenvalue, far from zero).
+_AXIS_TOL = 1e-6
+
+
 def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
     n = prob.model.n
     S = st.max_steps
@@ -727,8 +751,10 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
                 lam = eigvals(ctx.jac_orig(v, A))
             else:
                 lam = jnp.full((n,), jnp.nan * (1 + 1j))
-            lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
             kind = jnp.abs(kind0)
+            if prob.spectral:
+                kind, conv = _check_critical(kind0, kind, conv, lam)
+            lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
             if L:  # a touch counts only where the level is (nearly) reached
                 g = g_all(ctx, v)[jnp.maximum(jl, 0)]
                 kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)

@@ -269,3 +269,29 @@ def test_desingularized_field_and_thrust_lapse():
     base = limits.steady_engagement(800.0, 0.12)["eta_min"]
     lap = limits.steady_engagement(800.0, 0.12, aero.aircraft_values("F18-SA", **lapse))
     assert float(lap["eta_min"]) == pytest.approx(float(base) / tau, rel=1e-13)
+
+
+def test_neutral_saddle_beside_a_fold_is_no_hopf_point():
+    """F18-SA at (20 km, 0.00405 rad/s), just above its minimum-drag speed: the branch from
+    full thrust passes a fold at eta = 0.473210 and, in the same step, a neutral saddle
+    (real eigenvalues +-0.2258, where the Hopf test prod(l_i + l_j) vanishes too). There is
+    no pair +-i w on this branch, so no Hopf point; the stability change lies at the fold
+    and its refinement, which closed on the saddle, is flagged as not converged."""
+    p = {**aero.aircraft_values("F18-SA"), "a": 20000.0, "omega": 0.004050942113609622}
+    p.pop("eta")
+    b = jp.continuation(M, 1.0, 1e-4, param="eta", params=p, settings=jp.Settings(max_steps=2048))
+    assert b.message.startswith("boundary")
+    kinds = [e["kind"] for e in b.event_list()]
+    assert "hopf" not in kinds and "fold" in kinds
+    (fold,) = b.events_of("fold")
+    assert fold["param"] == pytest.approx(0.47321, abs=1e-6)
+    for e in b.events_of("stability_change"):
+        lam = np.array([complex(*z) for z in e["eigenvalues"]])
+        on_axis = np.min(np.abs(lam.real)) < 1e-6 * (1 + np.max(np.abs(lam)))
+        assert e["converged"] == on_axis
+    # the complex pair of the branch (a stable focus until the type change) keeps its real
+    # part negative: no pair crosses the axis
+    c = int(b.count)
+    lam = np.asarray(b.eigvals)[: c - 1]
+    cplx = np.abs(lam.imag) > 1e-10
+    assert cplx.any() and lam.real[cplx].max() < -0.1
