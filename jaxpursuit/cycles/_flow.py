@@ -16,6 +16,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..models import ModelError
+
 _TAB = diffrax.Dopri8.tableau
 # the tableau as plain float64 arrays: a (stages x stages, strictly lower), b, c
 _S = len(_TAB.c) + 1
@@ -37,6 +39,14 @@ NEWTON_ITERS = 8
 
 #: The fixed-step methods of :func:`flow`.
 METHODS = ("rk8", "kvaerno5")
+
+
+def check_method(method) -> str:
+    """``method`` if it is one of :data:`METHODS`, else a ``ModelError`` naming them."""
+    if method not in METHODS:
+        raise ModelError(f"unknown flow method {method!r}; use one of {', '.join(METHODS)} "
+                         "(kvaerno5 for stiff cycles)")
+    return method
 
 
 def _rk_step(g, x, h):
@@ -100,7 +110,7 @@ def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False,
     def g(x):
         return T * jnp.asarray(f(x, p), jnp.float64)
 
-    step = {"rk8": _rk_step, "kvaerno5": _esdirk_step}[method]
+    step = {"rk8": _rk_step, "kvaerno5": _esdirk_step}[check_method(method)]
 
     def body(x, _):
         y = step(g, x, h)

@@ -33,7 +33,7 @@ from ..branch import (
 )
 from ..curves import lyapunov1
 from ..models import Model, ModelError, get_model
-from ._flow import METHODS, flow
+from ._flow import check_method, flow
 
 # the engine detectors used on the shooting model: folds of cycles, branch points (where
 # the family meets another) and levels; the eigenvalues of dG are no stability test of
@@ -83,8 +83,7 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
     model.check_name(param)
     if segments < 1 or steps < segments:
         raise ModelError(f"need segments >= 1 and steps >= segments, got {segments}, {steps}")
-    if method not in METHODS:
-        raise ModelError(f"unknown shooting method {method!r}; use one of {', '.join(METHODS)}")
+    check_method(method)
     n = model.n
     x_ref = jnp.asarray(x_ref, jnp.float64)
     if x_ref.shape != (n,):
@@ -489,6 +488,7 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         a :class:`CycleBranch`.
     """
     model = get_model(model)
+    check_method(method)
     if isinstance(guess, dict):
         return _doubled(model, param, guess, stop, settings, direction, period_doubling,
                         levels, bounds, neimark_sacker, max_period)
