@@ -125,6 +125,18 @@ def _source_fingerprint(fns) -> str | None:
     return _sha("".join(blobs))
 
 
+def _traced_once(fn: Callable | None) -> Callable | None:
+    """``fn`` as a jitted function. A continuation or integration program evaluates and
+    differentiates a model's functions at many call sites (predictor, corrector, tests,
+    refinement, every stage of a step); as one jitted function each is traced to a jaxpr
+    once per argument shape and its call sites share that jaxpr (and its derivatives),
+    instead of running the model's Python code again at every site. XLA inlines it, so
+    the compiled program is the same; only tracing and lowering get shorter."""
+    if fn is None:
+        return None
+    return jax.jit(fn)
+
+
 def _is_concrete(value) -> bool:
     return not isinstance(value, jax.core.Tracer)
 
@@ -161,6 +173,11 @@ class Model:
             points by the constraint that binds at engagement.
         parameter_sets: named sets of parameter values (``{"textbook": {"CD0": ...}}``),
             applied with :meth:`parameters` ``(set_name=...)``.
+
+    The attributes ``f``, ``f_regular``, ``domain`` and ``constraints`` hold the given
+    functions jitted (``jax.jit``): a program that evaluates them at many places traces
+    each once; called directly they compile on first use. The fingerprint of
+    :meth:`fingerprint` is taken of the functions as given.
     """
 
     def __init__(
@@ -188,15 +205,18 @@ class Model:
         if len(set(states)) != len(states):
             raise ModelError(f"state names must be unique, got {states}")
         self.name = name
-        self.f = f
+        # the user's functions, as given (fingerprints hash their jaxprs and constants)
+        self._given = {"f": f, "f_regular": f_regular, "domain": domain,
+                       **{f"constraint:{c}": fn for c, fn in (constraints or {}).items()}}
+        self.f = _traced_once(f)
         self.states = tuple(states)
         self.params = {k: v if isinstance(v, Param) else Param(float(v)) for k, v in params.items()}
         clash = set(self.states) & set(self.params)
         if clash:
             raise ModelError(f"names used both as state and parameter: {sorted(clash)}; "
                              "rename one of them")
-        self.domain = domain
-        self.f_regular = f_regular
+        self.domain = _traced_once(domain)
+        self.f_regular = _traced_once(f_regular)
         self.equilibrium = equilibrium
         self.guess = tuple(guess) if guess is not None else (1.0,) * len(self.states)
         if len(self.guess) != len(self.states):
@@ -208,7 +228,7 @@ class Model:
         self.derived = derived
         self.levels = tuple(levels)
         self.periodic = dict(periodic or {})
-        self.constraints = dict(constraints or {})
+        self.constraints = {c: _traced_once(fn) for c, fn in (constraints or {}).items()}
         self.parameter_sets = {k: dict(v) for k, v in (parameter_sets or {}).items()}
         for sname, vals in self.parameter_sets.items():
             for k in vals:
@@ -269,10 +289,11 @@ class Model:
         """
         x = jnp.asarray(self.guess, jnp.float64)
         p = {k: jnp.asarray(v.default, jnp.float64) for k, v in self.params.items()}
-        fns = {"f": (self.f, (x, p)), "f_regular": (self.f_regular, (x, p)),
-               "domain": (self.domain, (x, p)), "equilibrium": (self.equilibrium, (p,)),
+        g = self._given
+        fns = {"f": (g["f"], (x, p)), "f_regular": (g["f_regular"], (x, p)),
+               "domain": (g["domain"], (x, p)), "equilibrium": (self.equilibrium, (p,)),
                "derived": (self.derived, (p,)),
-               **{f"constraint:{c}": (fn, (x, p)) for c, fn in self.constraints.items()}}
+               **{c: (g[c], (x, p)) for c in g if c.startswith("constraint:")}}
         out = {"name": self.name, "defaults": self.defaults()}
         for key, (fn, args) in fns.items():
             out[key] = None if fn is None else jaxpr_fingerprint(fn, *args)
