@@ -14,6 +14,7 @@ set -euo pipefail
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 OTHER=$(cd "$1" && pwd)
 PY=${2:-$HERE/.venv/bin/python}
+PY=$(cd "$(dirname "$PY")" && pwd)/$(basename "$PY")  # absolute (the runs start elsewhere)
 shift $(( $# < 2 ? $# : 2 ))
 ARGS=("$@")
 [ "${#ARGS[@]}" -gt 0 ] || ARGS=(continue --model paper3d --param eta --from 0.3 --to 1)
