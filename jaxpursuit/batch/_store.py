@@ -22,7 +22,6 @@ run that fails before it has finished a chunk removes the directory again.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import pathlib
@@ -35,21 +34,24 @@ import time
 import numpy as np
 
 from . import _distributed as _dist
+from ._lock import (
+    _ACTIVE,
+    LOCK,
+    _key,
+    _lock_state,
+    _owner,
+    _read_lock,
+    _who,
+    break_lock,
+)
+from ._meta import _digest, _versions, differences
 
 __all__ = ["GridError", "StoreError", "StoreLocked", "CorruptChunk", "ChunkStore",
            "missing_chunks", "break_lock"]
 
-FORMAT = 2  # the layout of a store: meta, checksummed chunks with their lanes, lock
-META, PLAN, LOCK = "meta.json", "plan.json", "lock"
+META, PLAN = "meta.json", "plan.json"
 _SUM, _LANES = "__sha256__", "__lanes__"
 _CHUNK = re.compile(r"chunk_(\d{6,})\.npz$")
-# stores this process is writing right now (inside run_chunked): a lock of this process on
-# one of these is a live writer, on any other it was left by an earlier call that failed
-_ACTIVE: set[str] = set()
-
-
-def _key(path) -> str:
-    return os.path.abspath(os.fspath(path))
 
 
 class GridError(ValueError):
@@ -77,170 +79,6 @@ class CorruptChunk(StoreError):
     def __init__(self, index: int, file, reason: str):
         super().__init__(f"chunk {index} ({file}) is damaged: {reason}")
         self.index, self.file, self.reason = index, pathlib.Path(file), reason
-
-
-def _digest(data: dict) -> str:
-    """SHA-256 of a chunk's arrays: names, dtypes, shapes and bytes, in name order."""
-    h = hashlib.sha256()
-    for k in sorted(data, key=str):
-        a = np.ascontiguousarray(data[k])
-        h.update(f"{k}\0{a.dtype.str}\0{a.shape}\0".encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
-
-
-def describe(obj) -> str:
-    """A setting (a solver, stop conditions, parameter schedules) as text for a store's
-    ``meta``: ``repr(obj)`` without memory addresses (the same in every process) and, when
-    it holds arrays, a hash of their values (a module's ``repr`` shows only their shapes).
-    """
-    import jax
-
-    text = re.sub(r" at 0x[0-9a-fA-F]+", "", repr(obj))
-    leaves = [np.asarray(v) for v in jax.tree_util.tree_leaves(obj)
-              if isinstance(v, (np.ndarray, np.generic, jax.Array, float, int))]
-    if not leaves:
-        return text
-    return f"{text} values {_digest(dict(enumerate(leaves)))[:16]}"
-
-
-def _versions() -> dict:
-    import jax
-    import jaxlib
-
-    from .._version import __version__
-
-    # the platform and device kind too: the same program may round differently on another
-    # kind of device, and a resume must give the bits of the run it continues
-    dev = jax.local_devices()[0]
-    return {"format": FORMAT, "jaxpursuit": __version__,
-            "jax": jax.__version__, "jaxlib": jaxlib.__version__,
-            "platform": dev.platform, "device_kind": dev.device_kind}
-
-
-def _flat(d, prefix=""):
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and v:
-            out.update(_flat(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
-def _short(v) -> str:
-    s = "(absent)" if v is _ABSENT else json.dumps(v, sort_keys=True)
-    return s if len(s) <= 72 else s[:40] + "..." + s[-29:]  # the end: where hashes are
-
-
-_ABSENT = object()
-
-
-def differences(old: dict, new: dict) -> list[str]:
-    """``"key: old -> new"`` for every entry (nested keys dotted) where two metas differ."""
-    a, b = _flat(old), _flat(new)
-
-    def same(k):  # equal values, or the same JSON text (NaN is NaN)
-        return k in a and k in b and (a[k] == b[k] or json.dumps(a[k], sort_keys=True)
-                                      == json.dumps(b[k], sort_keys=True))
-
-    return [f"{k}: {_short(a.get(k, _ABSENT))} -> {_short(b.get(k, _ABSENT))}"
-            for k in sorted(set(a) | set(b)) if not same(k)]
-
-
-# -- the lock -----------------------------------------------------------------------------
-def _proc_start(pid: int) -> str | None:
-    """The start time of process ``pid`` in clock ticks since boot (Linux), to tell a pid
-    reused by another process from the lock's owner; ``None`` where it cannot be read."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[19]
-    except (OSError, IndexError):
-        return None
-
-
-def _boot_id() -> str | None:
-    try:
-        with open("/proc/sys/kernel/random/boot_id") as fh:
-            return fh.read().strip()
-    except OSError:
-        return None
-
-
-def _owner() -> dict:
-    pid = os.getpid()
-    return {"pid": pid, "host": socket.gethostname(), "started": _proc_start(pid),
-            "boot": _boot_id(), "since": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
-
-
-def _lock_state(owner: dict | None, path: pathlib.Path) -> str:
-    """``"live"`` (its process runs), ``"stale"`` (gone) or ``"unknown"`` (another host).
-    An unreadable lock is stale once it is older than a few seconds (a writer that has just
-    created it on a file system without hard links may not have written it yet)."""
-    if owner is None:
-        try:
-            age = time.time() - (path / LOCK).stat().st_mtime
-        except OSError:
-            return "stale"
-        return "live" if age < 10.0 else "stale"
-    if owner.get("host") != socket.gethostname():
-        return "unknown"
-    boot = _boot_id()
-    if owner.get("boot") and boot and owner["boot"] != boot:
-        return "stale"  # written before this host rebooted
-    try:
-        pid = int(owner["pid"])
-    except (KeyError, TypeError, ValueError):
-        return "stale"
-    if pid == os.getpid() and owner.get("started") == _proc_start(pid):
-        return "live" if _key(path) in _ACTIVE else "stale"
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return "stale"
-    except PermissionError:
-        pass  # a process of another user has this pid
-    started, now = owner.get("started"), _proc_start(pid)
-    if started and now and started != now:
-        return "stale"  # the pid now belongs to another process
-    return "live"
-
-
-def _read_lock(lock: pathlib.Path) -> tuple[dict | None, bytes | None]:
-    try:
-        raw = lock.read_bytes()
-    except FileNotFoundError:
-        return None, None
-    try:
-        owner = json.loads(raw)
-        return (owner if isinstance(owner, dict) else None), raw
-    except ValueError:
-        return None, raw
-
-
-def _who(owner: dict | None) -> str:
-    if owner is None:
-        return "an unreadable lock"
-    return (f"pid {owner.get('pid')} on host {owner.get('host')}, since "
-            f"{owner.get('since', '?')}")
-
-
-def break_lock(path) -> bool:
-    """Remove the lock of a checkpoint directory (the documented way out of a lock left by
-    a run on another host that is gone). Never use it while that run may still write.
-
-    Arguments:
-        path: the checkpoint directory (``OUT.chunks/``).
-
-    Returns:
-        whether there was a lock to remove.
-    """
-    try:
-        (pathlib.Path(path) / LOCK).unlink()
-        return True
-    except FileNotFoundError:
-        return False
 
 
 class ChunkStore:

@@ -18,9 +18,20 @@ from jax.custom_batching import custom_vmap
 
 from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
-from ._engine import ContinuationProblem, run_batch
+from ._engine import run_batch
 from ._levels import Level, engagement_condition, parse_level
 from ._newton import newton
+from ._problem import (
+    DETECTORS,
+    K_BOUNDARY,
+    K_BP,
+    K_FOLD,
+    K_HOPF,
+    K_LEVEL,
+    K_STAB,
+    K_TYPE,
+    ContinuationProblem,
+)
 from ._result import (
     EVENT_KINDS,
     MAX_STEPS,
@@ -48,6 +59,15 @@ __all__ = [
     "MAX_STEPS",
     "START_FAILED",
     "EVENT_KINDS",
+    "DETECTORS",
+    "K_FOLD",
+    "K_HOPF",
+    "K_BP",
+    "K_STAB",
+    "K_TYPE",
+    "K_LEVEL",
+    "K_BOUNDARY",
+    "newton",
     "status_message",
     "start_state",
     "find_equilibrium",

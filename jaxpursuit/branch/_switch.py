@@ -25,8 +25,9 @@ import numpy as np
 
 from .._compile import filter_jit
 from ..models import ModelError
-from ._engine import ContinuationProblem, _Ctx, _null_vector
+from ._context import _Ctx, _null_vector
 from ._newton import newton
+from ._problem import ContinuationProblem
 from ._result import Settings
 
 __all__ = ["switch_point", "other_tangent"]
@@ -168,7 +169,7 @@ def switch_point(prob: ContinuationProblem, p: dict, st: Settings, event: dict, 
     tv = tv * np.sign(tv @ (v - u_star))  # along the new branch, away from the point
     if direction == "both":
         eng = "both"
-    elif abs(tv[n]) > 1e-10:  # the engine orients its first tangent as in _engine._start
+    elif abs(tv[n]) > 1e-10:  # the engine orients its first tangent as in _engine._start does
         eng = int(np.sign(tv[n]) * (np.sign(stop - v[n]) or 1.0))
     else:
         eng = int(np.sign(tv[int(np.argmax(np.abs(tv)))])) or 1

@@ -122,7 +122,7 @@ def cmd_cycles(args) -> int:
         say(f"the first cycle from the orbit through {orbit} at {args.param} = "
             f"{args.start:g} (transient {args.transient:g})")
         guess = from_orbit(model, args.param, args.start, orbit, params=sets,
-                           transient=args.transient, span=args.span)
+                           transient=args.transient, span=args.span, method=args.method)
         end = args.stop
     say(f"continuing the cycles to {args.param} = {end:g} (compiling the shooting "
         "problem: cached on disk for the next run)")

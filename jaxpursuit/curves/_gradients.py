@@ -18,9 +18,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._compile import jit
-from ..branch import ContinuationProblem, Settings, continuation
-from ..branch._engine import K_BOUNDARY, K_FOLD, K_HOPF, K_LEVEL
-from ..branch._newton import newton
+from ..branch import (
+    K_BOUNDARY,
+    K_FOLD,
+    K_HOPF,
+    K_LEVEL,
+    ContinuationProblem,
+    Settings,
+    continuation,
+    newton,
+)
 from ..linalg import solve
 from ..models import get_model
 from ._conditions import EventSpec, condition, field

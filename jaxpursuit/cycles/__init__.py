@@ -12,18 +12,10 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   or the implicit Kvaerno5 for stiff cycles).
 """
 
+from ._family import CycleBranch, continue_cycles, describe
 from ._flow import flow
-from ._shooting import (
-    CycleBranch,
-    CycleGuess,
-    continue_cycles,
-    describe,
-    floquet,
-    from_hopf,
-    from_orbit,
-    monodromy,
-    shooting_model,
-)
+from ._shooting import floquet, monodromy, shooting_model
+from ._start import CycleGuess, from_hopf, from_orbit
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
            "floquet", "flow", "CycleGuess", "CycleBranch"]

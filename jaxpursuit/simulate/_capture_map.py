@@ -133,7 +133,7 @@ def capture_time_map(
     store = None
     if out is not None:
         from ..batch import ChunkStore
-        from ..batch._store import describe
+        from ..batch._meta import describe
 
         meta = {"kind": "capture_time_map", "model": model.name, "grid": {
             k: np.asarray(v).tolist() for k, v in cols.items()}, "params": params,

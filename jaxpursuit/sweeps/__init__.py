@@ -23,13 +23,15 @@ import numpy as np
 from .._compile import filter_jit
 from ..batch import ChunkStore, Grid, GridError, run_chunked
 from ..branch import (
+    K_BOUNDARY,
+    K_LEVEL,
+    K_TYPE,
     STATUS,
     ContinuationProblem,
     Settings,
     continuation_batch,
     engagement_condition,
 )
-from ..branch._engine import K_BOUNDARY, K_LEVEL, K_TYPE
 from ..models import ModelError, get_model
 from ..stability import TYPES, classify
 

@@ -49,3 +49,20 @@ def test_stiff_hopf_cycles_with_the_implicit_flow():
     rk8 = cycles.continue_cycles(MODEL, "mu", g, 0.3, steps=400, method="rk8",
                                  period_doubling=False, neimark_sacker=False)
     assert rk8.branch.message.startswith("nonfinite") and len(rk8.param) == 0
+
+
+@pytest.mark.slow
+def test_first_cycle_from_a_stiff_orbit():
+    """From a point off the cycle, the implicit flow settles on the orbit of radius
+    sqrt(mu) (the radial offset decays like exp(-2 mu t): 2e-9 after the transient of 40)
+    and finds the period 2 pi / w by its first return; the explicit flow with the same
+    steps (h lam = 500) escapes and is refused with that reason."""
+    params, mu = {"w": W, "lam": LAM}, 0.25
+    x = Q @ np.array([0.2, 0.1, 0.3])
+    g = cycles.from_orbit(MODEL, "mu", mu, x, params=params, transient=40.0, span=5.0,
+                          steps_per_unit=20, method="kvaerno5")
+    assert g.period == pytest.approx(2 * np.pi / W, abs=1e-6)
+    assert np.linalg.norm(g.x) == pytest.approx(np.sqrt(mu), abs=1e-6)
+    with pytest.raises(jp.ModelError, match="not finite"):
+        cycles.from_orbit(MODEL, "mu", mu, x, params=params, transient=40.0, span=5.0,
+                          steps_per_unit=20)

@@ -1,0 +1,312 @@
+"""A family of cycles: :func:`continue_cycles` continues the shooting model from a first
+cycle (or switches onto the doubled family at a period doubling) and :func:`describe`
+reads each point as an orbit: period, state range, Floquet multipliers, stability, and the
+cycle bifurcations refined on the way (folds, period doublings, Neimark-Sacker points)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._compile import jit
+from ..branch import (
+    STATUS,
+    ContinuationProblem,
+    Level,
+    Settings,
+    continuation,
+)
+from ..models import Model, ModelError, get_model
+from ._flow import check_method, flow
+from ._shooting import _DETECT, _info, _unpack, floquet, monodromy, shooting_model
+from ._start import CycleGuess
+
+__all__ = ["CycleBranch", "continue_cycles", "describe"]
+
+
+@dataclass
+class CycleBranch:
+    """A continued family of cycles and, per valid point, what the orbit is like.
+
+    Fields: ``branch`` (the engine's :class:`jaxpursuit.Branch` of the shooting model),
+    ``model`` (the shooting model), ``param`` (values, ``(count,)``), ``x0`` (the orbit's
+    point on the section, ``(count, n)``), ``period``, ``state_min`` / ``state_max``
+    (``(count, n)``, over the integration grid), ``multipliers`` (``(count, n)`` complex,
+    decreasing modulus), ``trivial_error`` (distance of the multiplier nearest 1 from 1:
+    an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
+    ``folds`` (fold-of-cycles events), ``neimark_sackers`` (a complex pair of multipliers
+    on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
+    saddle cycles, a real pair ``mu, 1/mu``, are left out), ``status`` (the engine's status
+    name, or ``period_unbounded`` where the period reached ``max_period``: the family ends
+    there, at a homoclinic orbit or a saddle-node on the cycle) and ``period_doublings`` (the level
+    ``det(M + I) = 0``), as event dicts.
+    """
+
+    branch: object
+    model: Model
+    param: np.ndarray
+    x0: np.ndarray
+    period: np.ndarray
+    state_min: np.ndarray
+    state_max: np.ndarray
+    multipliers: np.ndarray
+    trivial_error: np.ndarray
+    stable: np.ndarray
+    folds: list
+    period_doublings: list
+    neimark_sackers: list = field(default_factory=list)
+    status: str = ""
+
+    def rows(self) -> list[dict]:
+        """One dict per cycle: parameter, period, min/max of each state, stability and the
+        multipliers' moduli."""
+        states = self.model.base_model.states
+        out = []
+        for i in range(len(self.param)):
+            r = {self.branch.param_name: float(self.param[i]), "period": float(self.period[i])}
+            for j, s in enumerate(states):
+                r[f"{s}_min"] = float(self.state_min[i, j])
+                r[f"{s}_max"] = float(self.state_max[i, j])
+            r["stable"] = bool(self.stable[i])
+            r["trivial_error"] = float(self.trivial_error[i])
+            r["multipliers_abs"] = [float(abs(z)) for z in self.multipliers[i]]
+            out.append(r)
+        return out
+
+
+def _pd_level(sm: Model):
+    def pd(u, p):
+        n = sm.shooting["n"]
+        return jnp.linalg.det(monodromy(sm, u, p) + jnp.eye(n))
+    pd.__name__ = "det(M+I)"
+    return Level("det(M+I)", pd, touch=False)
+
+
+NS_EXPR = "mu_i mu_j = 1"
+
+
+def _ns_level(sm: Model):
+    """The Neimark-Sacker test: the product of ``mu_i mu_j - 1`` over the pairs of
+    nontrivial multipliers, zero where two of them have product 1 (a complex pair on the
+    unit circle, or a real pair ``mu, 1/mu``: a neutral saddle cycle, told apart after
+    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
+    n = sm.shooting["n"]
+
+    def ns(u, p):
+        M = monodromy(sm, u, p)
+        if n == 3:
+            return jnp.linalg.det(M) - 1.0
+        mu = jnp.linalg.eigvals(M)
+        keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
+        i, j = jnp.triu_indices(n, 1)
+        f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
+        return jnp.real(jnp.prod(f))
+    ns.__name__ = NS_EXPR
+    return Level(NS_EXPR, ns, touch=False)
+
+
+PERIOD_EXPR = "period=max_period"
+
+
+def _period_level(max_period: float):
+    def g(u, p):
+        return u[-1] - max_period
+    g.__name__ = PERIOD_EXPR
+    return Level(PERIOD_EXPR, g, touch=False)
+
+
+def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker, max_period=None):
+    """The user's levels, then the period-doubling and Neimark-Sacker tests (each by
+    default for three or more states: in the plane the one nontrivial multiplier is
+    ``exp(int div f dt) > 0``)."""
+    n = sm.shooting["n"]
+    pd = n >= 3 if period_doubling is None else period_doubling
+    ns = n >= 3 if neimark_sacker is None else neimark_sacker
+    return (tuple(levels) + ((_pd_level(sm),) if pd else ())
+            + ((_ns_level(sm),) if ns and n >= 3 else ())
+            + ((_period_level(float(max_period)),) if max_period is not None else ()))
+
+
+def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,
+                    steps: int = 200, segments: int = 1, method: str = "rk8", direction=1,
+                    period_doubling: bool | None = None, levels=(), bounds=None,
+                    neimark_sacker: bool | None = None,
+                    max_period: float | None = None) -> CycleBranch:
+    """Continue the family of cycles through ``guess`` in ``param`` towards ``stop``.
+
+    The start ``(x0, T)`` is corrected by Newton at ``guess.value``; the section is fixed
+    through ``guess.x`` normal to the flow there, for the whole branch.
+
+    Arguments:
+        model: the model (object or name).
+        param: the continued parameter.
+        guess: a :class:`CycleGuess` (from :func:`from_hopf`, :func:`from_orbit`, or a
+            point and period known otherwise); or a period-doubling event (an entry of
+            :attr:`CycleBranch.period_doublings`): the branch is then the family of cycles
+            of twice the period born there (branch switching; ``steps`` and ``segments``
+            are the event's, doubled; ``direction`` as for a branch point in
+            :func:`jaxpursuit.continuation`).
+        stop: the parameter value where the branch ends.
+        settings: :class:`jaxpursuit.Settings` for the engine.
+        steps: RK steps per period (see :func:`shooting_model`).
+        segments: shooting segments.
+        method: the flow's integrator, ``"rk8"`` or ``"kvaerno5"`` for stiff cycles (see
+            :func:`shooting_model`; a period-doubling start keeps the event's).
+        direction: as in :func:`jaxpursuit.continuation`.
+        period_doubling: watch the level ``det(M + I)`` (a multiplier crossing -1);
+            default: for models of three or more states (in the plane the multipliers are
+            ``1`` and ``exp(int div f dt) > 0``, so none can cross -1).
+        levels: further levels ``g(u, p)`` of the shooting model's state.
+        neimark_sacker: watch the product of ``mu_i mu_j - 1`` over the nontrivial
+            multipliers (a complex pair crossing the unit circle: a torus is born);
+            default: for three or more states.
+        bounds: ``(lo, hi)`` parameter interval, as in :func:`jaxpursuit.continuation`
+            (for a family that turns back at a fold).
+        max_period: end the family where its period reaches this value (refined), with
+            the status ``period_unbounded``: the approach to a homoclinic orbit or to a
+            saddle-node on the cycle, where the period grows without bound.
+
+    Returns:
+        a :class:`CycleBranch`.
+    """
+    model = get_model(model)
+    check_method(method)
+    if isinstance(guess, dict):
+        return _doubled(model, param, guess, stop, settings, direction, period_doubling,
+                        levels, bounds, neimark_sacker, max_period)
+    others = {k: v for k, v in guess.params.items() if k != param}
+    p0 = model.parameters({**others, param: guess.value})
+    x = jnp.asarray(guess.x, jnp.float64)
+    if segments == 1:
+        pts = x[None]
+    else:
+        _, traj = flow(model.f, x, guess.period, p0, steps, record=True, method=method)
+        pts = traj[:: max(1, steps // segments)][:segments]
+    u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
+    sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
+                        segments=segments, guess=tuple(np.asarray(u0)), method=method)
+    if max_period is not None and not (math.isfinite(max_period)
+                                       and max_period > guess.period):
+        raise ModelError(f"max_period = {max_period} must be a finite period above the "
+                         f"first cycle's ({guess.period:g})")
+    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
+    prob = ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
+    b = continuation(prob, guess.value, stop, params=others, x0=u0,
+                     settings=settings or Settings(), direction=direction, bounds=bounds)
+    return describe(sm, b, others, max_period=max_period)
+
+
+def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
+    """Period, state range and Floquet multipliers of every cycle of a branch of ``sm``.
+
+    Arguments:
+        sm: a model from :func:`shooting_model`.
+        b: a :class:`jaxpursuit.Branch` of ``sm`` (single, not batched).
+        params: the parameters other than the continued one.
+        max_period: where the branch's level ``period = max_period`` was reached, the
+            family ends there (status ``period_unbounded``).
+
+    Returns:
+        a :class:`CycleBranch`.
+    """
+    n, m, k = _info(sm)
+    cnt = int(b.count)
+    status = STATUS[int(b.status)]
+    ev = b.event_list()
+    ends = [e for e in ev if e["kind"] == "level" and e.get("expr") == PERIOD_EXPR]
+    if max_period is not None and ends:
+        cnt = min(cnt, int(ends[0]["step"]) + 1)
+        status = "period_unbounded"
+    P = np.asarray(b.param)[:cnt]
+    U = np.asarray(b.x)[:cnt]
+    if status == "period_unbounded":  # the refined end, where the period is max_period
+        P = np.append(P, ends[0]["param"])
+        U = np.vstack([U, np.asarray(list(ends[0]["state"].values()))[None]])
+        cnt += 1
+    base = sm.base_model
+    name = b.param_name
+
+    @jit
+    def one(u, value):
+        p = base.parameters({**(params or {}), name: value})
+        xs, T = _unpack(u, n, m)
+        trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True,
+                                        method=sm.shooting["method"])[1])(xs)
+        flat = trajs.reshape(-1, n)
+        return T, flat.min(0), flat.max(0), monodromy(sm, u, p)
+
+    if cnt:
+        T, lo, hi, M = jax.vmap(one)(jnp.asarray(U), jnp.asarray(P))
+        T, lo, hi, M = (np.asarray(a) for a in (T, lo, hi, M))
+    else:
+        T, lo, hi, M = np.zeros(0), np.zeros((0, n)), np.zeros((0, n)), np.zeros((0, n, n))
+    mult = np.zeros((cnt, n), complex)
+    err = np.zeros(cnt)
+    stable = np.zeros(cnt, bool)
+    for i in range(cnt):
+        mu = np.linalg.eigvals(M[i])
+        mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+        j = int(np.argmin(np.abs(mu - 1.0)))
+        mult[i] = mu
+        err[i] = abs(mu[j] - 1.0)
+        stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
+    if status == "period_unbounded":  # the events up to the end (cnt - 1: the end itself)
+        ev = [e for e in ev if e["step"] < cnt - 1]
+    shoot = sm.shooting
+    setup = {"x_ref": [float(z) for z in np.asarray(shoot["x_ref"])],
+             "v_ref": [float(z) for z in np.asarray(shoot["v_ref"])],
+             "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
+             "method": shoot["method"],
+             "params": {k: float(v) for k, v in (params or {}).items()}}
+    pds = [{**e, "cycle": setup} for e in ev
+           if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
+    nss = []
+    for e in ev:
+        if e["kind"] != "level" or e.get("expr") != NS_EXPR:
+            continue
+        p_e = base.parameters({**(params or {}), name: e["param"]})
+        mu = floquet(sm, np.asarray(list(e["state"].values())), p_e)
+        pair = mu[(np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1.0) < 1e-6)]
+        if pair.size:  # else a neutral saddle cycle (a real pair mu, 1/mu)
+            nss.append({**e, "kind": "neimark_sacker",
+                        "angle": float(np.abs(np.angle(pair[0]))),
+                        "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
+    return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
+                       [e for e in ev if e["kind"] == "fold"], pds, nss, status)
+
+
+def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling, levels,
+             bounds, neimark_sacker, max_period) -> CycleBranch:
+    """The family of doubled-period cycles born at a period-doubling event: the cycle run
+    twice is a solution of the shooting residual of period ``2 T`` for every parameter,
+    and at the period doubling that family crosses the doubled cycles' family in a simple
+    branch point (the multiplier -1 of the ``T`` cycle is the multiplier ``+1`` of the
+    ``2 T`` one); the equilibrium engine's branch switching follows the other branch."""
+    setup = pd.get("cycle")
+    if not setup or pd.get("param_name", param) != param:
+        raise ModelError("a period-doubling start must be an event of "
+                         "CycleBranch.period_doublings of a branch in " + repr(param))
+    n, m, k = model.n, int(setup["segments"]), int(setup["steps"])
+    others = {kk: v for kk, v in setup["params"].items() if kk != param}
+    u = np.asarray(list(pd["state"].values()), float)
+    if u.shape != (n * m + 1,):
+        raise ModelError(f"the event's state has {u.size} values, expected {n * m + 1}")
+    xs, T = u[: n * m], u[n * m]
+    u2 = np.concatenate([xs, xs, [2.0 * T]])
+    sm2 = shooting_model(model, param, setup["x_ref"], v_ref=setup["v_ref"],
+                         steps=2 * m * k, segments=2 * m, guess=tuple(u2),
+                         method=setup.get("method", "rk8"))
+    d = np.asarray(pd["direction"], float)  # (xs, T, p) of the T cycles
+    d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
+    event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
+              "state": dict(zip(sm2.states, (float(z) for z in u2))),
+              "direction": list(d2 / np.linalg.norm(d2))}
+    lv = _cycle_levels(sm2, levels, period_doubling, neimark_sacker, max_period)
+    prob = ContinuationProblem(sm2, param, levels=lv, detect=_DETECT)
+    b = continuation(prob, event2, stop, params=others, settings=settings or Settings(),
+                     direction=direction, bounds=bounds)
+    return describe(sm2, b, others, max_period=max_period)
