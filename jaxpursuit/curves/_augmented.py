@@ -19,7 +19,10 @@ from ..branch import Level
 from ..models import Model, Param
 from ._conditions import EventSpec, codim2_tests, condition, field
 
-__all__ = ["augmented_model", "is_log", "coord_name"]
+__all__ = ["augmented_model", "is_log", "coord_name", "LIMIT"]
+
+#: The augmented parameter that selects which of the ``switch`` conditions is imposed.
+LIMIT = "limit_index"
 
 
 def is_log(spec: Param) -> bool:
@@ -33,7 +36,7 @@ def coord_name(name: str, log: bool) -> str:
 
 @functools.lru_cache(maxsize=128)
 def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs: frozenset,
-                    extra: tuple = ()) -> tuple[Model, tuple]:
+                    extra: tuple = (), switch: tuple = ()) -> tuple[Model, tuple]:
     """The augmented model and its codimension-two levels.
 
     Arguments:
@@ -43,15 +46,21 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
         cont: the continuation parameter of the curve.
         logs: names (among ``frees`` and ``cont``) continued in ``log``.
         extra: further conditions (:class:`Level`), e.g. a constraint that binds.
+        switch: alternative conditions (:class:`Level`), one of which is imposed: the one
+            whose index is the value of the augmented parameter :data:`LIMIT`. The limits
+            of a reachable set (the throttle held, each constraint) are one program this
+            way, whichever binds. Each is also a level of the curve (where it starts to
+            bind), constant while it is the one imposed.
 
     Returns:
         ``(augmented model, levels)``: levels are the codimension-two test functions of
         the event and the other declared constraints, as :class:`Level` on the augmented
         states.
     """
-    if len(frees) != 1 + len(extra):
-        raise ValueError(f"{len(frees)} free parameters for {1 + len(extra)} conditions: give "
-                         "one free parameter per condition (the event's and each of extra)")
+    n_cond = 1 + len(extra) + (1 if switch else 0)
+    if len(frees) != n_cond:
+        raise ValueError(f"{len(frees)} free parameters for {n_cond} conditions: give one "
+                         "free parameter per condition (the event's, each of extra, the switch)")
     n = model.n
     F = field(model, spec)
     cname = coord_name(cont, cont in logs)
@@ -70,6 +79,10 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
         eqs = [jnp.asarray(F(x, qq), jnp.float64),
                jnp.asarray(condition(model, spec, x, qq), jnp.float64)[None]]
         eqs += [jnp.asarray(lev.fn(x, qq), jnp.float64)[None] for lev in extra]
+        if switch:
+            pick = [qq[LIMIT] == i for i in range(len(switch))]
+            vals = [jnp.asarray(lev.fn(x, qq), jnp.float64) for lev in switch]
+            eqs.append(jnp.select(pick, vals, jnp.nan)[None])
         return jnp.concatenate(eqs)
 
     margins = []
@@ -102,6 +115,9 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
             params[cname] = Param(math.log(ps.default), "log " + ps.unit, f"log of {k}")
         else:
             params[k] = ps
+    if switch:
+        params[LIMIT] = Param(0.0, "-", "the index of the imposed limit", 0.0,
+                              float(len(switch) - 1))
     states = model.states + tuple(coord_name(k, k in logs) for k in frees)
     units = model.state_units + tuple(("log " if k in logs else "") + model.params[k].unit
                                       for k in frees)
@@ -118,7 +134,12 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
 
     levels = [Level(name, on_aug(fn), touch=False) for name, fn in codim2_tests(model, spec)]
     # the other declared limits: where one starts to bind along the curve
-    extra_names = {lev.expr for lev in extra}
-    levels += [Level(c, on_aug(fn)) for c, fn in model.constraints.items()
-               if c not in extra_names]
+    taken = {lev.expr for lev in extra} | {lev.expr for lev in switch}
+    levels += [Level(c, on_aug(fn)) for c, fn in model.constraints.items() if c not in taken]
+
+    def masked(i, fn):  # a switch condition as a level: constant where it is imposed
+        return lambda x, q: jnp.where(q[LIMIT] == i, 1.0, fn(x, q))
+
+    levels += [Level(lev.expr, on_aug(masked(i, lev.fn)), lev.touch)
+               for i, lev in enumerate(switch)]
     return aug, tuple(levels)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -23,7 +24,7 @@ from ..branch import (
 )
 from ..linalg import cofactor_kernel
 from ..models import get_model
-from ._augmented import augmented_model, coord_name, is_log
+from ._augmented import LIMIT, augmented_model, coord_name, is_log
 from ._conditions import EventSpec, branch_functions, lyapunov1, omega2
 from ._conditions import field as event_field
 
@@ -83,7 +84,8 @@ def parse_event(model, text: str | None):
                      f"level:k=1), got {text!r}")
 
 
-def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), levels=()):
+def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), levels=(),
+                  switch=()):
     """The :class:`ContinuationProblem` whose branches are curves of ``spec``: unknowns the
     states and ``frees`` (one per condition: the event's and each of ``extra``), continued
     in ``cont``. Vmappable like any branch (a batch of curves is one lock-step batch).
@@ -99,6 +101,8 @@ def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), leve
             that binds.
         levels: further level expressions (``"EXPR=VALUE"`` in the augmented model's names)
             reported as events along the curve.
+        switch: alternative conditions, the one imposed chosen by the augmented parameter
+            ``limit_index`` (see :func:`~jaxpursuit.curves._augmented.augmented_model`).
 
     Returns:
         ``(problem, augmented model)``.
@@ -107,7 +111,8 @@ def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), leve
     frees = tuple(frees)
     if logs is None:
         logs = frozenset(k for k in (*frees, cont) if is_log(model.params[k]))
-    aug, tests = augmented_model(model, spec, frees, cont, frozenset(logs), tuple(extra))
+    aug, tests = augmented_model(model, spec, frees, cont, frozenset(logs), tuple(extra),
+                                 tuple(switch))
     levs = tests + tuple(parse_level(aug, s) for s in levels)
     prob = ContinuationProblem(aug, coord_name(cont, cont in logs), levs, detect=CURVE_DETECTORS)
     return prob, aug
@@ -248,17 +253,19 @@ def default_range(model, name, v):
 
 
 def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c0, lo, hi,
-                settings):
+                settings, switch=()):
     """The curve from ``cont = c0`` towards ``lo`` and towards ``hi`` (two runs of one
     single-lane program, stacked as a batch of two)."""
-    prob, aug = curve_problem(model, spec, frees, cont, extra=extra, levels=levels)
+    prob, aug = curve_problem(model, spec, frees, cont, extra=extra, levels=levels,
+                              switch=switch)
     logs = {k for k in (*frees, cont) if is_log(model.params[k])}
     tr = (lambda k, v: math.log(v) if k in logs else v)
     y0 = jnp.asarray(list(x0) + [tr(k, free_vals[k]) for k in frees], jnp.float64)
     cn = coord_name(cont, cont in logs)
     fixed = {k: v for k, v in fixed.items() if k not in frees and k != cont}
     for k, v in fixed.items():
-        model.check_value(k, v)
+        if k != LIMIT:
+            model.check_value(k, v)
     start = jnp.float64(tr(cont, c0))
     stops = jnp.asarray([tr(cont, lo), tr(cont, hi)], jnp.float64)
     fixed_j = {k: jnp.asarray(v, jnp.float64) for k, v in fixed.items()}
@@ -459,30 +466,45 @@ def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, lim
     status = tuple(int(s) for s in np.asarray(B.status))
     cur = Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
                 held=held, status=status, events=evs, limit=limit)
-    cur.extra_columns = _extra_columns(model, spec, values, rest, frees, p2)
-    cur._fixed, cur._spec = rest, spec
+    base = {k: v for k, v in rest.items() if k in model.params}  # the model's own
+    cur.extra_columns = _extra_columns(model, spec, values, base, frees, p2)
+    cur._fixed, cur._spec = base, spec
     return cur
+
+
+@functools.lru_cache(maxsize=64)
+def _limits(model, branch: str, hold: float) -> tuple:
+    """The limits of a reachable set as alternative conditions: the branch parameter at
+    ``hold`` (named ``"BRANCH=HOLD"``), then each declared constraint's margin at zero."""
+    from ..branch import Level
+
+    def held(x, q):
+        return q[branch] - hold
+
+    return (Level(f"{branch}={hold!r}", held),) + tuple(
+        Level(c, fn) for c, fn in model.constraints.items())
 
 
 def limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo, hi,
                  settings, levels=()):
     """The curve in ``params`` on which engagement meets ``limit``: ``"thrust"`` (the
     branch parameter held at ``hold``) or a declared constraint (its margin zero at the
-    engagement point, the branch parameter free; where it reaches ``hold`` is a level)."""
-    from ..branch import Level
-
+    engagement point). The branch parameter and ``params[0]`` are the unknowns, and the
+    limit is chosen by a parameter of the augmented system, so the curves of every limit
+    are one compiled program; where another limit starts to bind is a level event (named
+    after the constraint, or ``"BRANCH=HOLD"``)."""
     p1, p2 = params
-    fixed = dict(fixed)
-    if limit == "thrust":
-        frees, extra, held = (p1,), (), {branch: float(hold)}
-        fixed[branch] = float(hold)
-        free_vals = {p1: vals[p1]}
-    else:
-        frees, extra, held = (branch, p1), (Level(limit, model.constraints[limit]),), {}
-        free_vals = {p1: vals[p1], branch: vals[branch]}
-        levels = tuple(levels) + (f"{branch}={hold!r}",)
-    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, levels, x, free_vals,
-                                        fixed, c0, lo, hi, settings)
+    switch = _limits(model, branch, float(hold))
+    names = [lev.expr for lev in switch]
+    if limit != "thrust" and limit not in names:
+        raise CurveError(f"unknown limit {limit!r}; the limits of {model.name!r} are thrust"
+                         + "".join(f", {c}" for c in model.constraints))
+    fixed = {**fixed, LIMIT: float(0 if limit == "thrust" else names.index(limit))}
+    frees = (branch, p1)
+    held = {branch: float(hold)} if limit == "thrust" else {}
+    free_vals = {p1: vals[p1], branch: float(hold) if limit == "thrust" else vals[branch]}
+    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, (), tuple(levels), x,
+                                        free_vals, fixed, c0, lo, hi, settings, switch)
     cur = _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held,
                       "thrust" if limit == "thrust" and branch == "eta" else limit)
     cur._branch, cur._hold = branch, float(hold)
