@@ -93,7 +93,8 @@ def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), leve
     Arguments:
         model: a model or its name.
         spec: the :class:`EventSpec` to follow.
-        frees: parameter names that become unknowns, one per condition (``1 + len(extra)``).
+        frees: parameter names that become unknowns, one per condition (``1 + len(extra)``,
+            one more with ``switch``).
         cont: the parameter continued along the curve.
         logs: names among ``frees`` and ``cont`` continued in ``log`` (default: those whose
             allowed range is positive).
@@ -252,12 +253,11 @@ def default_range(model, name, v):
     return lo, hi
 
 
-def _run_halves(model, spec, frees, cont, extra, levels, x0, free_vals, fixed, c0, lo, hi,
-                settings, switch=()):
+def _run_halves(model, spec, frees, cont, levels, x0, free_vals, fixed, c0, lo, hi, settings,
+                switch=()):
     """The curve from ``cont = c0`` towards ``lo`` and towards ``hi`` (two runs of one
     single-lane program, stacked as a batch of two)."""
-    prob, aug = curve_problem(model, spec, frees, cont, extra=extra, levels=levels,
-                              switch=switch)
+    prob, aug = curve_problem(model, spec, frees, cont, levels=levels, switch=switch)
     logs = {k for k in (*frees, cont) if is_log(model.params[k])}
     tr = (lambda k, v: math.log(v) if k in logs else v)
     y0 = jnp.asarray(list(x0) + [tr(k, free_vals[k]) for k in frees], jnp.float64)
@@ -420,7 +420,7 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
         raise CurveError(f"the start value {p2} = {fixed_all[p2]:g} must lie inside the curve's "
                          f"range ({lo:g}, {hi:g}); widen range= (--range) or start from "
                          f"another {p2} (at=, --set)")
-    held, limit, extra = {}, None, ()
+    held, limit = {}, None
     frees = (p1,)
     fixed = dict(fixed_all)
     free_vals = {p1: fixed_all[p1]}
@@ -435,7 +435,7 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
         fixed[branch] = val
         l1_, h1_ = default_range(model, p1, fixed_all[p1])
         prob, aug, B, logs, _ = _run_halves(
-            model, spec, (branch,), p1, (), (f"{branch}={hold!r}",), x, {branch: val},
+            model, spec, (branch,), p1, (f"{branch}={hold!r}",), x, {branch: val},
             fixed, fixed_all[p1], l1_, h1_, settings)
         _, evs = _collect(model, spec, prob, aug, B, logs, (branch,), p1, {
             k: v for k, v in fixed.items() if k not in (branch, p1)}, (p1, branch))
@@ -452,8 +452,8 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
         return limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
                             {p1: e0[p1], branch: e0[branch]}, fixed, fixed_all[p2], lo, hi,
                             settings, tuple(levels))
-    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, extra, tuple(levels), x,
-                                        free_vals, fixed, fixed_all[p2], lo, hi, settings)
+    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, tuple(levels), x, free_vals,
+                                        fixed, fixed_all[p2], lo, hi, settings)
     return _make_curve(model, spec, prob, aug, B, logs, frees, (p1, p2), fixed, held, limit)
 
 
@@ -503,8 +503,8 @@ def limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo
     frees = (branch, p1)
     held = {branch: float(hold)} if limit == "thrust" else {}
     free_vals = {p1: vals[p1], branch: float(hold) if limit == "thrust" else vals[branch]}
-    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, (), tuple(levels), x,
-                                        free_vals, fixed, c0, lo, hi, settings, switch)
+    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, tuple(levels), x, free_vals,
+                                        fixed, c0, lo, hi, settings, switch)
     cur = _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held,
                       "thrust" if limit == "thrust" and branch == "eta" else limit)
     cur._branch, cur._hold = branch, float(hold)
