@@ -20,6 +20,7 @@ from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
 from ._engine import run_batch
 from ._levels import Level, engagement_condition, parse_level
+from ._located import locate_events
 from ._newton import newton
 from ._problem import (
     DETECTORS,
@@ -68,6 +69,7 @@ __all__ = [
     "K_LEVEL",
     "K_BOUNDARY",
     "newton",
+    "locate_events",
     "status_message",
     "start_state",
     "find_equilibrium",

@@ -55,7 +55,7 @@ def _launch(args) -> int:
 def cmd_sweep(args) -> int:
     from ..batch import GridError, IncompleteRun, parse_axis
     from ..models import get_model
-    from ..sweeps import sweep
+    from ..sweeps import Seeded, sweep
 
     check_output(args.out, "--out", (".nc",))
     check_output(args.plot, "--plot", FIGURE_EXTS)
@@ -90,11 +90,21 @@ def cmd_sweep(args) -> int:
     if args.processes < 1:
         raise ParseError(f"--processes must be at least 1, got {args.processes}")
     if args.processes > 1:
+        if args.method != "branch":
+            raise ParseError("--processes runs the branch method (--method branch): the "
+                             "seeded method runs in one process")
         return _launch(args)
+    if args.stride < 2:
+        raise ParseError(f"--stride must be at least 2 (grid points per cell), got "
+                         f"{args.stride}")
+    if args.method == "seeded" and args.resume:
+        raise ParseError("--resume continues the checkpoints of --method branch; the "
+                         "seeded method keeps none (rerun it: it is fast)")
+    method = Seeded(stride=args.stride) if args.method == "seeded" else "branch"
     try:
         ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
                    record=record, chunk=args.chunk, out=args.out, resume=args.resume,
-                   available=args.available, engage=args.engage)
+                   available=args.available, engage=args.engage, method=method)
     except IncompleteRun as e:  # another process died or timed out: say what is missing
         print(f"error: {e}", file=sys.stderr)
         return 3
@@ -180,6 +190,13 @@ def register(sub) -> None:
     s.add_argument("--chunk", type=int, default=4096, help="grid points per batch (4096)")
     s.add_argument("--out", required=True, help="netCDF output (checkpoints in OUT.chunks/)")
     s.add_argument("--resume", action="store_true", help="continue a killed sweep")
+    s.add_argument("--method", choices=("branch", "seeded"), default="branch",
+                   help="branch: a branch per grid point (the reference); seeded: branches "
+                   "every --stride points along each axis, the events of the others located "
+                   "from their cell's corners with a certificate (a branch where it fails; "
+                   "the same answers, 10-20x faster on large grids)")
+    s.add_argument("--stride", type=int, default=8,
+                   help="with --method seeded: grid points per cell along an axis (8)")
     s.add_argument("--plot", help="heatmap PNG of the minimal engaging value")
     s.add_argument("--boundary", action="store_true",
                    help="with --plot: trace the engagement boundary as a curve over the "

@@ -45,7 +45,8 @@ def _throttle_range(set_name: str, available: float):
 
 
 def reachable_sets(a, omega, sets=("paper", "textbook", "F18-SA"), available: float = 1.0,
-                   out_dir=None, chunk: int = 128, progress=False, settings=None) -> dict:
+                   out_dir=None, chunk: int = 128, progress=False, settings=None,
+                   method="branch") -> dict:
     """The reachable engagement set of ``aero3d`` over the ``(a, omega)`` grid, one sweep
     per parameter set.
 
@@ -57,6 +58,7 @@ def reachable_sets(a, omega, sets=("paper", "textbook", "F18-SA"), available: fl
         chunk, progress: see :func:`jaxpursuit.sweep`.
         settings: continuation :class:`jaxpursuit.Settings` (default
             :data:`SWEEP_SETTINGS`).
+        method: ``"branch"`` or ``"seeded"`` (see :func:`jaxpursuit.sweep`).
 
     Returns:
         set name -> ``xarray.Dataset`` of :func:`jaxpursuit.sweep` (``eta_min``,
@@ -80,7 +82,7 @@ def reachable_sets(a, omega, sets=("paper", "textbook", "F18-SA"), available: fl
         path = None if out_dir is None else str(pathlib.Path(out_dir) / f"reachable_{name}.nc")
         ds = sweep(aero.aero3d, "eta", start, stop, {"a": a, "omega": omega}, params=fixed,
                    log=("a", "omega"), available=available, chunk=chunk, out=path,
-                   progress=progress, settings=settings)
+                   progress=progress, settings=settings, method=method)
         st = ds["status"].values
         failed = st == STATUS.index("start_failed")
         if failed.any():

@@ -33,9 +33,10 @@ from ..branch import (
     engagement_condition,
 )
 from ..models import ModelError, get_model
-from ..stability import TYPES, classify
+from ..stability import TYPES
+from ._methods import Branches, Seeded, as_method, located_chunk, outputs, seeded_run
 
-__all__ = ["sweep", "sweep_settings", "engagement_condition"]
+__all__ = ["sweep", "sweep_settings", "engagement_condition", "Branches", "Seeded"]
 
 
 def _first(mask, values, fill=jnp.nan):
@@ -123,7 +124,8 @@ def _start_expr(model, text: str, fixed: dict, pts: dict):
     return np.asarray(eval(code, {"__builtins__": {}}, {**_FUNCS, **env}), np.float64)
 
 
-def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, factor, lower):
+def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, factor, lower,
+                   lanes):
     """Lanes that could not start (no equilibrium at the start value: with ``start <
     stop`` the answer may lie below it, e.g. a pursuer already faster than a slow target)
     are continued once more from ``start * factor``; their results replace the failed
@@ -142,10 +144,15 @@ def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, fac
         s0 = vals.pop(_START)
         return _chunk(static, vals, fixed_a, s0, jnp.asarray(stop, jnp.float64), settings)
 
-    redo = run_chunked(again, {**{k: v[failed] for k, v in pts.items()}, _START: lo},
-                       min(chunk, len(failed)), progress=False, jit=False)
+    # padded to ``lanes`` (the sweep's chunk, or its grid where smaller; repeating the
+    # last lane): one compiled program for every restart of the sweep, whatever the
+    # number of failed lanes
+    m, c = len(failed), min(chunk, lanes)
+    pad = np.concatenate([np.arange(m), np.full(max(c - m, 0), m - 1)])
+    redo = run_chunked(again, {**{k: v[failed][pad] for k, v in pts.items()},
+                               _START: lo[pad]}, c, progress=False, jit=False)
     for k, v in redo.items():
-        res[k][failed] = v
+        res[k][failed] = v[:m]
     starts = starts.copy()
     starts[failed] = lo
     return starts
@@ -155,7 +162,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
           record=None, engage: str | None = None, available: float = 1.0,
           chunk: int = 4096, out=None, resume: bool = False, progress=True,
           settings: Settings | None = None, through_singular: bool = False,
-          restart: float | None = 1e-3):
+          restart: float | None = 1e-3, method="branch"):
     """Continue ``param`` from ``start`` to ``stop`` at every point of ``grid``.
 
     Arguments:
@@ -188,6 +195,12 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
             slow that the pursuer outruns it at the start throttle) is continued once
             more from ``start * restart`` (``None``: no second try). The start each point
             used is the variable ``{param}_start``.
+        method: ``"branch"`` (:class:`Branches`: a branch per grid point, the reference)
+            or ``"seeded"`` / ``Seeded(stride=...)`` (branches on a coarse grid, every
+            other point's events located from its cell's corners with a certificate, and
+            a branch wherever that fails; the same answers to the refinement tolerance,
+            see :mod:`jaxpursuit.sweeps._methods`). The variable ``method`` says which
+            each point got.
 
     Returns:
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
@@ -200,6 +213,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
 
     model = get_model(model)
     model.check_name(param)
+    method = as_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = dict(params or {})
     for name in grid.names:
@@ -269,13 +283,39 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
             "through_singular": through_singular}
     if out is not None:  # what the chunks depend on beyond the names: a resume must match it
         meta["model_fingerprint"] = model.fingerprint()
-    store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
-    res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False)
-    if res is None:  # one of several processes, not the first: process 0 writes the dataset
-        return None
     starts = start_vals if per_lane else np.full(grid.size, start_f)
-    starts = _restart_below(static, res, pts, starts, stop_f, fixed_a, settings, chunk,
-                            restart, model.params[param].lower)
+    seeded = isinstance(method, Seeded) and any(L > method.stride + 1 for L in grid.shape)
+    if seeded:
+        from ..batch import _distributed
+
+        if resume or _distributed.process_count() > 1:
+            raise GridError("method='seeded' runs in one process and keeps no checkpoints "
+                            "(its phases take seconds where the branches take minutes): "
+                            "drop resume (--resume), or use method='branch' (--method "
+                            "branch) for a resumable or multi-process run")
+        store, stride = None, method.stride
+
+        def restart_fn(r, lanes):
+            return _restart_below(static, r, {k: v[lanes] for k, v in pts.items()},
+                                  starts[lanes], stop_f, fixed_a, settings, chunk, restart,
+                                  model.params[param].lower, grid.size)
+
+        def located_fn(vals):
+            vals = dict(vals)
+            s0 = vals.pop(_START) if per_lane else start_a
+            return located_chunk(static, vals, fixed_a, s0, stop_a, settings)
+
+        res, starts, how = seeded_run(method, model, chunk_fn, located_fn, inputs, starts,
+                                      grid.shape, chunk, progress, restart_fn, rec)
+    else:
+        store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
+        res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False)
+        if res is None:  # one of several processes, not the first: process 0 writes it
+            return None
+        starts = _restart_below(static, res, pts, starts, stop_f, fixed_a, settings,
+                                chunk, restart, model.params[param].lower, grid.size)
+        how = np.zeros(grid.size, np.int8)
+        stride = 1
 
     shape, dims = grid.shape, grid.names
     pname = param
@@ -327,6 +367,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         "status": (dims, status.astype(np.int32),
                    {"long_name": "branch status", "flag_values": " ".join(
                        str(i) for i in range(len(STATUS))), "flag_meanings": " ".join(STATUS)}),
+        "method": (dims, how.reshape(shape), {
+            "long_name": "how the point's answers were found", "flag_values": "0 1 2",
+            "flag_meanings": "branch located_from_neighbours branch_certificate_failed"}),
         f"{pname}_start": (dims, starts.reshape(shape), {
             "units": model.params[param].unit, "long_name": f"{param} the branch started from "
             f"(lower than the start where none existed there, see restart)"}),
@@ -363,11 +406,22 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
                                         and k != param}),
         "parameter_units": json.dumps({k: v.unit for k, v in model.params.items()}),
         "jaxpursuit_version": __version__, "log_axes": ",".join(grid.log),
+        "method": "seeded" if seeded else "branch", "seeded_stride": stride,
     })
     if out is not None:
         ds.to_netcdf(out, engine="scipy")
-        store.remove()
+        if store is not None:
+            store.remove()
     return ds
+
+
+def _end_point(B):
+    """The last point of each lane's branch (NaN where it has none)."""
+    last = jnp.maximum(B.count - 1, 0)[:, None]
+    has = B.count > 0
+    end = jnp.take_along_axis(B.param, last, axis=1)[:, 0]
+    x = jnp.take_along_axis(B.x, last[:, :, None], axis=1)[:, 0]
+    return {"end": jnp.where(has, end, jnp.nan), "x_end": jnp.where(has[:, None], x, jnp.nan)}
 
 
 class _Static(eqx.Module):
@@ -387,8 +441,6 @@ def _chunk(static, vals, fixed, start, stop, settings):
     same kind does not recompile, whatever its start values."""
     problem, kind, engage_idx = static.problem, static.kind, static.engage_idx
     rec_idx = static.rec_idx
-    model, param = problem.model, problem.param
-    rec = rec_idx
     B = continuation_batch(problem, start, stop, params={**fixed, **vals}, settings=settings)
     ev = B.events
     if kind == "level":
@@ -397,24 +449,12 @@ def _chunk(static, vals, fixed, start, stop, settings):
         m_eng = ev.kind == K_BOUNDARY
     eng, _ = _first(m_eng, ev.param)
     x_eng, _ = _first(m_eng, ev.x)
-    fn, has_fn = _first(ev.kind == K_TYPE, ev.param)
-    fn_conv, _ = _first(ev.kind == K_TYPE, ev.converged, False)
-    margins = {}
-    for cname, cfn in model.constraints.items():
-        def margin(v, x, e, cfn=cfn):
-            q = model.parameters({**fixed, **v})
-            q[param] = e
-            return cfn(x, q)
-
-        margins[f"margin_{cname}"] = jax.vmap(margin)(vals, x_eng, eng)
-    res = {
-        "eng": eng, "focus_node": fn,
-        "focus_node_converged": jnp.where(has_fn, fn_conv.astype(jnp.int8), -1),
-        "n_steps": B.count, "status": B.status,
-        "n_rejected": B.stats["rejected"], "loop_iterations": B.stats["loop_iterations"],
-        **margins,
-    }
-    if rec:
+    m_type = ev.kind == K_TYPE
+    fn, has_fn = _first(m_type, ev.param)
+    x_fn, _ = _first(m_type, ev.x)
+    fn_conv, _ = _first(m_type, ev.converged, False)
+    X = LAM = None
+    if rec_idx:
         xs, lams = [], []
         for j in rec_idx:
             m = (ev.kind == K_LEVEL) & (ev.level == j)
@@ -424,9 +464,12 @@ def _chunk(static, vals, fixed, start, stop, settings):
             lams.append(lam)
         X = jnp.stack(xs, axis=1)  # (B, R, n)
         LAM = jnp.stack(lams, axis=1)
-        nu, ty = jax.vmap(jax.vmap(classify))(LAM)
-        res.update(rec_x=X, rec_eig_re=jnp.real(LAM), rec_eig_im=jnp.imag(LAM),
-                   rec_n_unstable=nu, rec_type=ty)
+    res = outputs(static, fixed, vals, eng, x_eng, fn,
+                  jnp.where(has_fn, fn_conv.astype(jnp.int8), -1), x_fn, X, LAM)
+    res.update(n_steps=B.count, status=B.status, n_rejected=B.stats["rejected"],
+               loop_iterations=B.stats["loop_iterations"],
+               n_type=jnp.sum(m_type, axis=-1).astype(jnp.int32),
+               eng_at_end=_first(m_eng, ev.step)[0] == B.count - 1, **_end_point(B))
     return res
 
 

@@ -145,6 +145,35 @@ def test_closed_forms_are_consistent():
 
 
 @pytest.mark.slow
+def test_seeded_reachable_sets_equal_branches(aero_sweeps):
+    """The seeded method on the real aircraft (three limits, their corners, the lanes
+    without a steady state at the start): on the grid that has the fixture's grid at every
+    second point (its 128 lanes: the coarse grid, in the fixture's compiled program) the
+    same eta_min, feasibility, binding limit, margins and focus/node throttle as a branch
+    per point, to 1e-10."""
+    a = 1000.0 * 10 ** (np.arange(-6, 9) * 0.1)
+    w = 0.1 * 10 ** (np.arange(-20, 11) * 0.035)
+    assert np.allclose(a[::2], GRID_A) and np.allclose(w[::2], GRID_W)
+    ref = aircraft.reachable_sets(a, w, sets=SETS, chunk=128)
+    got = aircraft.reachable_sets(a, w, sets=SETS, chunk=128,
+                                  method=jp.sweeps.Seeded(stride=2))
+    for s in SETS:
+        r, g = ref[s], got[s]
+        how = g["method"].values
+        assert np.sum(how == 1) >= 30, s  # located points on every set
+        for name in ("feasible", "binding", "status"):
+            assert np.array_equal(r[name].values, g[name].values), (s, name)
+        for name in ("eta_min", "eta_focus_node", "margin_stall", "margin_structure"):
+            x, y = r[name].values, g[name].values
+            assert np.array_equal(np.isnan(x), np.isnan(y)), (s, name)
+            fin = np.isfinite(x)
+            assert np.max(np.abs(x[fin] - y[fin]) / np.maximum(1.0, np.abs(x[fin]))) < 1e-10
+        # the coarse points are the fixture's own branches
+        assert np.array_equal(g["eta_min"].values[::2, ::2],
+                              aero_sweeps[s]["eta_min"].values, equal_nan=True)
+
+
+@pytest.mark.slow
 def test_sweep_eta_min_and_binding_labels(aero_sweeps):
     """eta_min to 1e-8 of the closed form at every engaging point, and the binding limit
     equal to the closed-form one at every grid point (boundaries to grid resolution)."""

@@ -77,21 +77,70 @@ def test_failed_lanes_only_in_their_own_cells(ds):
     times the start: at a = 224 m that finds the engagement (eta_min = 3.3e-8, the closed
     form); at a = 20 m (eta_min = 2.6e-10) it still cannot start, and that lane is flagged
     and NaN. The other lanes of the same chunk are the fixture's values bit for bit."""
-    ia, iw = [0, 5], [3, 6]
-    bad = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[ia], "omega": [1e-4, W[3], W[6]]}, **KW)
+    # all of A x three omegas: 33 lanes, two chunks of the fixture's 32 (its program)
+    iw = [3, 6]
+    bad = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": [1e-4, W[3], W[6]]}, **KW)
     st = bad["status"].values
     assert st[0, 0] == jp.STATUS.index("start_failed")
     assert np.isnan(bad["eta_min"].values[0, 0]) and bad["feasible"].values[0, 0] == -1
     assert bad["eta_start"].values[0, 0] == pytest.approx(1e-8)
-    assert bad["eta_min"].values[1, 0] == pytest.approx(eta_closed(A[5], 1e-4), rel=1e-8)
-    assert bad["feasible"].values[1, 0] == 1 and bad["eta_start"].values[1, 0] == 1e-8
+    assert bad["eta_min"].values[5, 0] == pytest.approx(eta_closed(A[5], 1e-4), rel=1e-8)
+    assert bad["feasible"].values[5, 0] == 1 and bad["eta_start"].values[5, 0] == 1e-8
     assert np.all(bad["eta_start"].values[:, 1:] == 1e-5)
-    no_restart = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[ia], "omega": [1e-4]},
+    no_restart = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[[0, 5]], "omega": [1e-4]},
                        restart=None, **KW)
     assert np.all(no_restart["status"].values == jp.STATUS.index("start_failed"))
-    ref = ds.isel(a=ia, omega=iw)
+    ref = ds.isel(omega=iw)
     for name in ("eta_min", "feasible", "eta_focus_node", "status", "n_steps", "k"):
         assert np.array_equal(bad[name].values[:, 1:], ref[name].values, equal_nan=True), name
+
+
+# a finer grid for the seeded method: 13 x 11 points, every second one a branch (7 x 6 =
+# 42 coarse lanes, in chunks of the fixture's 32: its compiled program); small a omega,
+# where eta_min is below the start (restarted lanes), and a omega above V_max (no
+# engagement up to eta = 1) make cells whose corners differ
+A2 = np.geomspace(20.0, 2500.0, 13)
+W2 = np.geomspace(0.02, 2.5, 11)
+
+
+def test_seeded_equals_branches():
+    """The seeded method against a branch per point (and the closed forms): the same
+    answers to 1e-10 wherever it located a point; every kind of point present."""
+    kw = dict(KW, record=[0.2, 0.5])
+    ref = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A2, "omega": W2}, **kw)
+    got = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A2, "omega": W2},
+                method=jp.sweeps.Seeded(stride=2), **kw)
+    how = got["method"].values
+    assert set(np.unique(how)) == {0, 1, 2} and np.sum(how == 1) >= 20
+    assert np.all(ref["method"].values == 0) and got.attrs["method"] == "seeded"
+    for name in ("eta_min", "eta_focus_node", "k", "r", "phi", "eig_re", "eig_im"):
+        a, b = ref[name].values, got[name].values
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        fin = np.isfinite(a)
+        assert np.max(np.abs(a[fin] - b[fin]) / np.maximum(np.abs(a[fin]), 1e-300)
+                      * (np.abs(a[fin]) > 1e-8) + np.abs(a[fin] - b[fin])
+                      * (np.abs(a[fin]) <= 1e-8)) < 1e-10, name
+    for name in ("feasible", "binding", "status", "eta_focus_node_converged", "n_unstable",
+                 "type", "eta_start"):
+        assert np.array_equal(ref[name].values, got[name].values), name
+    em = got["eta_min"].values
+    closed = eta_closed(A2[:, None], W2[None, :])
+    fin = np.isfinite(em)
+    assert np.max(np.abs(em[fin] - closed[fin]) / closed[fin]) < 1e-12
+    fn = got["eta_focus_node"].values
+    assert np.nanmax(np.abs(fn[fin] - 0.8 * closed[fin]) / closed[fin]) < 1e-10
+    # located points cost no branch
+    assert np.all(got["n_steps"].values[how == 1] == 0)
+
+
+def test_sweep_method_errors():
+    with pytest.raises(GridError, match="not a sweep method"):
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, method="fast", **KW)
+    with pytest.raises(GridError, match="stride must be an integer >= 2"):
+        jp.sweeps.Seeded(stride=1)
+    with pytest.raises(GridError, match="resume"):
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A2, "omega": W2}, method="seeded",
+              out="x.nc", resume=True, **KW)
 
 
 def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
@@ -182,3 +231,18 @@ def test_sweep_cli(tmp_path, capsys):
     assert main(["sweep", "--model", "paper3d", "--param", "eta", "--from", "1e-5", "--to",
                  "1", "--grid", "a=-1:10:3", "--log", "a", "--out", str(out)]) == 2
     assert "logarithmic" in capsys.readouterr().err
+    # the seeded method from the command line: the same map (the programs of
+    # test_seeded_equals_branches: its grid, stride and chunk)
+    args = ["sweep", "--model", "paper3d", "--param", "eta", "--from", "1e-5", "--to", "1",
+            "--grid", "a=20:2500:13", "--grid", "omega=0.02:2.5:11", "--log", "a,omega",
+            "--record", "eta=0.2:0.5:2", "--chunk", "32", "--out", str(out)]
+    assert main(args + ["--method", "seeded", "--stride", "2"]) == 0
+    d = xr.load_dataset(out, engine="scipy")
+    assert d.attrs["method"] == "seeded" and np.sum(d["method"].values == 1) >= 20
+    em = d["eta_min"].values
+    ok = np.isfinite(em)
+    ref = eta_closed(d["a"].values[:, None], d["omega"].values[None, :])
+    assert np.max(np.abs(em[ok] - ref[ok]) / ref[ok]) < 1e-12
+    capsys.readouterr()
+    assert main(args + ["--method", "seeded", "--stride", "1"]) == 2
+    assert "--stride must be at least 2" in capsys.readouterr().err
