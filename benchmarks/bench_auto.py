@@ -11,6 +11,8 @@ with ``--full``, 2 with ``--quick``):
 
 - ours: ``jaxpursuit.sweep`` with the sweep's own settings (compiled before the first
   round; the timed call is the compiled run), every lane to engagement with all events;
+  and the same with ``method="seeded"`` (branches on every 8th point along each axis,
+  the other points' events located from their cells' corners, same answers);
 - AUTO-07p, one branch per grid point (``eta`` from ``0.05 C2/C1`` to the fold; one
   process, and the same split over one process per core);
 - AUTO-07p, its idiomatic route to the same map: per omega row the fold at the first
@@ -38,25 +40,28 @@ import numpy as np
 from . import _auto07p as auto
 from ._util import Disagreement, check_rel, machine
 
-FORMS = ("ours", "auto_point", "auto_point_cores", "auto_fold")
+FORMS = ("ours", "ours_seeded", "auto_point", "auto_point_cores", "auto_fold")
 LABELS = {
     "ours": "jaxpursuit.sweep (compiled run)",
+    "ours_seeded": "jaxpursuit.sweep, method='seeded' (compiled run)",
     "auto_point": "AUTO-07p, one branch per point (1 process)",
     "auto_point_cores": "AUTO-07p, one branch per point ({p} processes)",
     "auto_fold": "AUTO-07p, fold locus per omega row (2 processes)",
 }
 
 
-def _ours(n):
+def _ours(n, method="branch"):
     from .bench_sweep import check, run_sweep
 
     c0, t0 = os.times(), time.perf_counter()
-    ds = run_sweep(n)
+    ds = run_sweep(n, method=method)
     wall, c1 = time.perf_counter() - t0, os.times()
     err = check(ds)
+    how = ds["method"].values
     return {"wall_s": wall, "cpu_s": (c1.user - c0.user) + (c1.system - c0.system),
             "max_rel_err": err,
-            "steps_mean": float(ds["loop_iterations"].values.mean())}
+            "steps_mean": float(ds["loop_iterations"].values[how != 1].mean()),
+            "located": float(np.mean(how == 1))}
 
 
 def _auto(form, exe, g, st, cores):
@@ -85,6 +90,9 @@ def one_grid(n, exe, rounds, st, cores):
     t0 = time.perf_counter()
     check(run_sweep(n))  # compile (or find compiled) before the timed rounds
     first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    check(run_sweep(n, method="seeded"))
+    first_seeded = time.perf_counter() - t0
     auto.branch_per_point(exe, g["a"][:4], g["omega"][:4], st)  # warm the executable
     forms = [f for f in FORMS if f != "auto_point_cores" or cores > 1]
     samples = {f: [] for f in forms}
@@ -92,7 +100,8 @@ def one_grid(n, exe, rounds, st, cores):
     for k in range(rounds):
         order = forms[k % len(forms):] + forms[:k % len(forms)]
         for f in order:
-            samples[f].append(_ours(n) if f == "ours" else _auto(f, exe, g, st, cores))
+            samples[f].append(_ours(n) if f == "ours" else _ours(n, "seeded")
+                              if f == "ours_seeded" else _auto(f, exe, g, st, cores))
         load.append(round(os.getloadavg()[0], 2))
     pts = n * n
     rows = []
@@ -105,14 +114,16 @@ def one_grid(n, exe, rounds, st, cores):
                      "times_s": [x["wall_s"] for x in s],
                      "us_per_point": wall / pts * 1e6, "cpu_us_per_point": cpu / pts * 1e6,
                      "max_rel_err": max(x["max_rel_err"] for x in s),
-                     "steps_mean": s[0]["steps_mean"],
+                     "steps_mean": s[0]["steps_mean"], "located": s[0].get("located"),
                      "processes": s[0].get("processes")})
-    ours = rows[0]
+    ours, seeded = rows[0], rows[1]
     for r in rows:
         r["ratio"] = r["us_per_point"] / ours["us_per_point"]
         r["cpu_ratio"] = r["cpu_us_per_point"] / ours["cpu_us_per_point"]
-    return {"grid": n, "rounds": rounds, "ours_first_call_s": first, "load_avg_1min": load,
-            "rows": rows}
+        r["ratio_seeded"] = r["us_per_point"] / seeded["us_per_point"]
+        r["cpu_ratio_seeded"] = r["cpu_us_per_point"] / seeded["cpu_us_per_point"]
+    return {"grid": n, "rounds": rounds, "ours_first_call_s": first,
+            "seeded_first_call_s": first_seeded, "load_avg_1min": load, "rows": rows}
 
 
 def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None):
@@ -130,7 +141,8 @@ def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None):
     for n in sizes:
         grids.append(one_grid(n, exe, rounds, st, cores))
         r = {x["form"]: x for x in grids[-1]["rows"]}
-        print(f"  {n}x{n}: ours {r['ours']['us_per_point']:.1f} us/point, AUTO-07p branch "
+        print(f"  {n}x{n}: ours {r['ours']['us_per_point']:.1f} us/point (seeded "
+              f"{r['ours_seeded']['us_per_point']:.1f}), AUTO-07p branch "
               f"per point {r['auto_point']['us_per_point']:.1f}, fold locus "
               f"{r['auto_fold']['us_per_point']:.1f}", flush=True)
     return {"auto_tree": str(tree), "settings": st.describe(), "cores": cores,
@@ -145,11 +157,12 @@ def show(res):
     for g in res["grids"]:
         print(f"  {g['grid']}x{g['grid']}, {g['rounds']} interleaved rounds, load "
               f"{g['load_avg_1min']}")
-        print(f"  {'method':<50}{'us/point':>10}{'x ours':>8}{'CPU us/pt':>11}"
-              f"{'x ours':>8}{'steps':>7}{'max rel err':>13}")
+        print(f"  {'method':<50}{'us/point':>10}{'x ours':>8}{'x seeded':>9}"
+              f"{'CPU us/pt':>11}{'x ours':>8}{'x seeded':>9}{'steps':>7}{'max rel err':>13}")
         for r in g["rows"]:
             print(f"  {r['name']:<50}{r['us_per_point']:>10.1f}{r['ratio']:>8.2f}"
-                  f"{r['cpu_us_per_point']:>11.1f}{r['cpu_ratio']:>8.2f}"
+                  f"{r['ratio_seeded']:>9.2f}{r['cpu_us_per_point']:>11.1f}"
+                  f"{r['cpu_ratio']:>8.2f}{r['cpu_ratio_seeded']:>9.2f}"
                   f"{r['steps_mean']:>7.0f}{r['max_rel_err']:>13.1e}")
 
 
@@ -157,13 +170,15 @@ def markdown(res):
     """The lines of RESULTS.md's AUTO-07p table for a record of :func:`run`."""
     if res.get("missing"):
         return [f"AUTO-07p rows missing: {res['missing']}", ""]
-    L = ["| grid | method | per point (wall) | x ours | per point (CPU) | x ours (CPU) | "
-         "steps | max rel err of eta_min |", "|---|---|---|---|---|---|---|---|"]
+    L = ["| grid | method | per point (wall) | x ours | x seeded | per point (CPU) | "
+         "x ours (CPU) | x seeded (CPU) | steps | max rel err of eta_min |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for g in res["grids"]:
         for r in g["rows"]:
             L.append(f"| {g['grid']} x {g['grid']} | {r['name']} | "
                      f"{r['us_per_point']:.1f} us | {r['ratio']:.2f} | "
-                     f"{r['cpu_us_per_point']:.1f} us | {r['cpu_ratio']:.2f} | "
+                     f"{r['ratio_seeded']:.2f} | {r['cpu_us_per_point']:.1f} us | "
+                     f"{r['cpu_ratio']:.2f} | {r['cpu_ratio_seeded']:.2f} | "
                      f"{r['steps_mean']:.0f} | {r['max_rel_err']:.1e} |")
     L += ["", f"AUTO-07p settings: {res['settings']}. Medians over interleaved rounds "
           "(1-minute load average per round: " + "; ".join(

@@ -73,9 +73,10 @@ def devices_run(n, chunk, repeats, count):
 
 def run(quick=False, full=False):
     # grid doubling at a fixed chunk (cost should be linear in points once chunks are full)
-    # (quick: the sweep benchmark's chunk of 4096, compiled already; no chunk-size scan)
+    # (quick: the sweep benchmark's chunk of 4096, compiled already, on grids that fill
+    # whole chunks, so no other program is compiled; no chunk-size scan)
     chunk = 4096 if quick else 1024
-    sizes = [32, 64] if quick else [32, 64, 128, 256, 512] if full else [32, 64, 128, 256]
+    sizes = [64, 128] if quick else [32, 64, 128, 256, 512] if full else [32, 64, 128, 256]
     doubling = []
     for n in sizes:
         doubling.append(_timed_sweep(n, chunk, 1 if n >= 512 else 3))

@@ -50,9 +50,9 @@ def check(ds):
                      ds["eta_min"].values, ref, 1e-8)
 
 
-def run_sweep(n, chunk=CHUNK, settings=None):
+def run_sweep(n, chunk=CHUNK, settings=None, method="branch"):
     return sweep("paper3d", "eta", start_of, 1.0, grid(n), log=("a", "omega"), chunk=chunk,
-                 progress=False, settings=settings)
+                 progress=False, settings=settings, method=method)
 
 
 def lockstep(ds, chunk):
@@ -85,6 +85,34 @@ def ours(n, chunk=CHUNK, repeats=3):
             "peak_rss_mib": peak_rss_mib(), "max_rel_err": err,
             "lockstep_mean_over_max": eff, "lockstep_worst_chunk": eff_min,
             "loop_iterations_mean": float(it.mean()), "loop_iterations_max": int(it.max())}
+
+
+def ours_seeded(n, chunk=CHUNK, repeats=3):
+    """The same sweep with ``method="seeded"``: its time, the share of located points and
+    the largest relative difference from a branch per point (eta_min, focus/node)."""
+    ref = run_sweep(n, chunk)
+    t0 = time.perf_counter()
+    ds = run_sweep(n, chunk, method="seeded")
+    first = time.perf_counter() - t0
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ds = run_sweep(n, chunk, method="seeded")
+        ts.append(time.perf_counter() - t0)
+    err = check(ds)
+    diff = 0.0
+    for v in ("eta_min", "eta_focus_node"):
+        a, b = ref[v].values, ds[v].values
+        if not np.array_equal(np.isnan(a), np.isnan(b)):
+            raise Disagreement(f"seeded sweep {n}x{n}: {v} found at other points")
+        fin = np.isfinite(a)
+        diff = max(diff, float(np.max(np.abs(a[fin] - b[fin]) / np.abs(a[fin]))))
+    if diff > 1e-10:
+        raise Disagreement(f"seeded sweep {n}x{n}: differs from a branch per point by {diff}")
+    run = float(np.median(ts))
+    return {"grid": n, "points": n * n, "first_s": first, "median_s": run, "times_s": ts,
+            "us_per_point": run / (n * n) * 1e6, "max_rel_err": err, "max_rel_diff": diff,
+            "located": float(np.mean(ds["method"].values == 1))}
 
 
 def subset_points(n_pts, n=64):
@@ -187,13 +215,21 @@ def jc_vmap(jc, n, repeats=3):
 
 def run(quick=False, full=False, sizes=None):
     sizes = sizes or ([64] if quick else [64, 256, 1024] if full else [64, 256])
-    rows = []
+    rows, seeded = [], []
     for n in sizes:
         rows.append(ours(n, repeats=1 if n >= 1024 else 3))
         r = rows[-1]
         print(f"  sweep {n}x{n}: {r['median_s']:.3f} s, {r['us_per_point']:.1f} us/point, "
               f"compile ~{r['compile_s']:.1f} s, peak RSS {r['peak_rss_mib']:.0f} MiB",
               flush=True)
+        if quick:  # (its coarse grid's and located points' programs: not in the smoke test;
+            continue  # the default tests check the method against the branches)
+        seeded.append(ours_seeded(n, repeats=1 if n >= 1024 else 3))
+        s = seeded[-1]
+        print(f"  sweep {n}x{n}, method='seeded': {s['median_s']:.3f} s, "
+              f"{s['us_per_point']:.2f} us/point ({r['us_per_point'] / s['us_per_point']:.1f}x "
+              f"the branch per point), {100 * s['located']:.1f} % located, same answers to "
+              f"{s['max_rel_diff']:.1e}", flush=True)
     ref = rows[0]  # baselines compare against the 64 x 64 grid (one chunk of 4096)
     base = [loop_single(16 if quick else 40)]
     if not quick:  # (its own compilation: left out of the smoke test)
@@ -208,7 +244,7 @@ def run(quick=False, full=False, sizes=None):
         us = same[0]["us_per_point"] if same else ref["us_per_point"]
         b["ours_us_per_point"] = us
         b["ratio"] = b["us_per_point"] / us
-    return {"rows": rows, "baselines": base}
+    return {"rows": rows, "seeded": seeded, "baselines": base}
 
 
 def show(res):
@@ -218,6 +254,10 @@ def show(res):
         print(f"{r['grid']}x{r['grid']:<8}{r['median_s']:>9.3f}{r['points_per_s']:>10.0f}"
               f"{r['us_per_point']:>10.1f}{r['compile_s']:>12.1f}{r['peak_rss_mib']:>10.0f}"
               f"{r['lockstep_mean_over_max']:>10.2f}")
+    for s in res.get("seeded", []):
+        print(f"{s['grid']}x{s['grid']:<8}{s['median_s']:>9.3f}{s['points'] / s['median_s']:>10.0f}"
+              f"{s['us_per_point']:>10.2f}  method='seeded', {100 * s['located']:.1f} % "
+              f"located, max rel diff {s['max_rel_diff']:.1e}")
     print(f"{'baseline per point':<44}{'us/point':>10}{'ours':>8}{'x ours':>8}")
     for b in res["baselines"]:
         note = " (subset, extrapolated)" if b.get("extrapolated") else ""
