@@ -156,7 +156,8 @@ def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chun
     kf = key.reshape(-1)[C]
     same = np.all(kf == kf[:1], axis=0) & (kf[0] >= 0)
 
-    seeds = _seeds(res_c, C, Wt, _wrap(model, np), starts[fine], used_c, rec_vals)
+    seeds = _seeds(res_c, C, Wt, lambda d: np.asarray(model.wrap(d)), starts[fine], used_c,
+                   rec_vals)
     todo = fine[same]
     method_of = np.zeros(N, np.int8)
     out = {k: np.empty((N,) + v.shape[1:], v.dtype) for k, v in res_c.items()}
@@ -282,7 +283,7 @@ def located_chunk(static, vals, fixed, start, stop, settings):
     model, n = problem.model, problem.model.n
     seeds = {k[2:]: v for k, v in vals.items() if k.startswith("s:")}
     pars = {k: v for k, v in vals.items() if not k.startswith("s:")}
-    wrap = _wrap(model)
+    wrap = model.wrap
     engage = static.engage_idx if kind == "level" else -1
 
     def lane(v, s, s0):
@@ -332,14 +333,3 @@ def located_chunk(static, vals, fixed, start, stop, settings):
                n_type=seeds["n_type"], eng_at_end=seeds["at_end"], end=o["end"],
                x_end=o["x_end"], certified=o["ok"])
     return res
-
-
-def _wrap(model, xp=jnp):
-    """Differences of states modulo the periods of angle-like states."""
-    period = xp.asarray([model.periodic.get(sn, 0.0) for sn in model.states])
-
-    def wrap(d):
-        safe = xp.where(period > 0, period, 1.0)
-        return xp.where(period > 0, d - safe * xp.round(d / safe), d)
-
-    return wrap
