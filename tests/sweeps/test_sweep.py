@@ -87,9 +87,9 @@ def test_failed_lanes_only_in_their_own_cells(ds):
     assert bad["eta_min"].values[5, 0] == pytest.approx(eta_closed(A[5], 1e-4), rel=1e-8)
     assert bad["feasible"].values[5, 0] == 1 and bad["eta_start"].values[5, 0] == 1e-8
     assert np.all(bad["eta_start"].values[:, 1:] == 1e-5)
-    no_restart = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A[[0, 5]], "omega": [1e-4]},
+    no_restart = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": [1e-4, W[3], W[6]]},
                        restart=None, **KW)
-    assert np.all(no_restart["status"].values == jp.STATUS.index("start_failed"))
+    assert np.all(no_restart["status"].values[:, 0] == jp.STATUS.index("start_failed"))
     ref = ds.isel(omega=iw)
     for name in ("eta_min", "feasible", "eta_focus_node", "status", "n_steps", "k"):
         assert np.array_equal(bad[name].values[:, 1:], ref[name].values, equal_nan=True), name
