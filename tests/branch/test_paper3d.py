@@ -124,7 +124,9 @@ def test_vmap_equals_single():
 
     import jaxpursuit as jp
 
-    prob = jp.ContinuationProblem("paper3d", "eta")
+    # the detector whose events are checked (the end point is refined without one): three
+    # programs of one detector compile in about half the time of three with all of them
+    prob = jp.ContinuationProblem("paper3d", "eta", detect=("type",))
     a = jnp.array([100.0, 100.0, 200.0, 400.0])
     w = jnp.array([0.5, 1.0, 0.3, 0.2])
     settings = jp.Settings(max_steps=128)
