@@ -125,6 +125,11 @@ def cmd_sweep(args) -> int:
     print(f"{feas.size} grid points: {(feas == 1).sum()} engageable, {(feas == 0).sum()} not, "
           f"{(feas == -1).sum()} failed; {var} in "
           f"[{float(ds[var].min()):.6g}, {float(ds[var].max()):.6g}]; wrote {args.out}")
+    if ds.attrs.get("method") == "seeded":
+        how = ds["method"].values
+        print(f"seeded (stride {args.stride}): {(how == 0).sum()} branches on the coarse grid, "
+              f"{(how == 1).sum()} points located from their neighbours, {(how == 2).sum()} "
+              "branches where the certificate failed")
     if args.plot:
         from ..plot.maps import reachable_heatmap
 

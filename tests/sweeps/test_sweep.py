@@ -236,7 +236,9 @@ def test_sweep_cli(tmp_path, capsys):
     args = ["sweep", "--model", "paper3d", "--param", "eta", "--from", "1e-5", "--to", "1",
             "--grid", "a=20:2500:13", "--grid", "omega=0.02:2.5:11", "--log", "a,omega",
             "--record", "eta=0.2:0.5:2", "--chunk", "32", "--out", str(out)]
+    capsys.readouterr()
     assert main(args + ["--method", "seeded", "--stride", "2"]) == 0
+    assert "points located from their neighbours" in capsys.readouterr().out
     d = xr.load_dataset(out, engine="scipy")
     assert d.attrs["method"] == "seeded" and np.sum(d["method"].values == 1) >= 20
     em = d["eta_min"].values
