@@ -156,8 +156,6 @@ def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chun
     kf = key.reshape(-1)[C]
     same = np.all(kf == kf[:1], axis=0) & (kf[0] >= 0)
 
-    seeds = _seeds(res_c, C, Wt, lambda d: np.asarray(model.wrap(d)), starts[fine], used_c,
-                   rec_vals)
     todo = fine[same]
     method_of = np.zeros(N, np.int8)
     out = {k: np.empty((N,) + v.shape[1:], v.dtype) for k, v in res_c.items()}
@@ -166,10 +164,10 @@ def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chun
     used = starts.copy()
     used[cflat] = used_c
     fail = fine[~same]
-    if len(todo):
-        sel = same
-        loc_in = {**{k: v[todo] for k, v in inputs.items()},
-                  **{k: v[sel] for k, v in seeds.items()}}
+    if len(todo):  # seeds for the points of cells whose corners agree
+        seeds = _seeds(res_c, C[:, same], Wt[:, same], lambda d: np.asarray(model.wrap(d)),
+                       starts[todo], used_c, rec_vals)
+        loc_in = {**{k: v[todo] for k, v in inputs.items()}, **seeds}
         r = run_chunked(located_fn, loc_in, min(method.chunk, len(todo)), progress=progress,
                         label="sweep (located points)", jit=False)
         ok = r.pop("certified").astype(bool)
