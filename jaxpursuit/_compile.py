@@ -12,6 +12,13 @@ and other backends ignore it. Called inside a transformation (a user's ``jax.jit
 of the package's programs inside another), a program is inlined into the enclosing one
 and compiled with its options.
 
+A single branch (and so a single curve, which is a branch of an augmented problem) is
+compiled with LLVM's optimisation level 0 as well (``small=True``): its run takes
+milliseconds and its compile seconds, and level 0 shortens the compile of the paper's
+branch by about a third (the aircraft's by a fifth) with run times within a few percent
+(``benchmarks/RESULTS.md``, "The first call"). Batches and sweeps, whose run is what
+counts, keep the default level.
+
 ``JAXPURSUIT_XLA_DEFAULTS=1`` (before ``import jaxpursuit``) compiles with XLA's own
 defaults instead.
 """
@@ -42,6 +49,10 @@ def _options() -> dict:
 #: The XLA compiler options of every program the package compiles.
 COMPILER_OPTIONS: dict = _options()
 
+#: The options added for a program that runs for milliseconds (one branch or curve):
+#: LLVM's optimisation level 0. Its compile is what a user waits for.
+SMALL_OPTIONS: dict = {"xla_backend_optimization_level": 0}
+
 
 try:  # whether a call happens outside every transformation (JAX has no public name for it)
     from jax._src.core import trace_state_clean as _trace_state_clean
@@ -55,12 +66,14 @@ def _top_level(args, kwargs) -> bool:
     return not any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs)))
 
 
-def _dispatch(make, fun, kwargs):
+def _dispatch(make, fun, kwargs, small=False):
     """``make(fun, **kwargs)`` compiled with the options where it is called at top level;
     inside another transformation (the package's own programs, or a user's ``jax.jit``
     around a package call) it is inlined into the enclosing program, which JAX allows only
     without compiler options."""
     options = dict(COMPILER_OPTIONS)
+    if small and options:  # (JAXPURSUIT_XLA_DEFAULTS=1 turns both off)
+        options.update(SMALL_OPTIONS)
     plain = make(fun, **kwargs)
     if not options:
         return plain
@@ -82,8 +95,9 @@ def jit(fun=None, **kwargs):
     return _dispatch(jax.jit, fun, kwargs)
 
 
-def filter_jit(fun=None, **kwargs):
-    """``equinox.filter_jit`` with :data:`COMPILER_OPTIONS`."""
+def filter_jit(fun=None, *, small=False, **kwargs):
+    """``equinox.filter_jit`` with :data:`COMPILER_OPTIONS` (and :data:`SMALL_OPTIONS`
+    with ``small=True``)."""
     if fun is None:
-        return functools.partial(filter_jit, **kwargs)
-    return _dispatch(eqx.filter_jit, fun, kwargs)
+        return functools.partial(filter_jit, small=small, **kwargs)
+    return _dispatch(eqx.filter_jit, fun, kwargs, small)

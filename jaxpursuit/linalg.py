@@ -45,8 +45,9 @@ def _solve_det_unrolled(A, b):
             rows[i] = [jnp.where(take, x, y) for x, y in zip(rk, ri)]
             sign = jnp.where(take, -sign, sign)
         piv = rows[k][k]
+        zero = piv == 0  # the column is zero from row k down: nothing to eliminate, det 0
         for i in range(k + 1, n):
-            fac = rows[i][k] / piv
+            fac = jnp.where(zero, 0.0, rows[i][k] / jnp.where(zero, 1.0, piv))
             rows[i] = [rows[i][j] - fac * rows[k][j] if j > k else rows[i][j] for j in range(n + 1)]
     d = sign
     for k in range(n):

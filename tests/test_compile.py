@@ -27,6 +27,15 @@ def test_jit_wrappers_compile_with_the_options(monkeypatch):
             wrap(lambda x: x + 1.0)(jnp.float64(1.0))
 
 
+def test_small_programs_get_their_own_options(monkeypatch):
+    """``small=True`` (a single branch) adds SMALL_OPTIONS; other programs do not."""
+    monkeypatch.setattr(_compile, "SMALL_OPTIONS", {"xla_no_such_small_option": True})
+    assert float(_compile.filter_jit(lambda x: x * 3.0)(jnp.float64(1.0))) == 3.0
+    if _compile.COMPILER_OPTIONS:  # with XLA's defaults both are off
+        with pytest.raises(Exception, match="xla_no_such_small_option"):
+            _compile.filter_jit(lambda x: x + 1.0, small=True)(jnp.float64(1.0))
+
+
 def test_package_calls_inside_a_users_jit():
     """Inside another transformation the package's programs are inlined (JAX refuses
     compiler options on a nested jit): jit and vmap around a continuation work."""

@@ -20,6 +20,33 @@ def test_solve_det(n):
     assert float(d) == pytest.approx(np.linalg.det(A), rel=1e-12)
 
 
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_solve_det_zero_column(n):
+    """A zero column (an exactly singular matrix, as at a branch point on a branch along a
+    parameter axis): the determinant is 0, not NaN; the solution is not finite."""
+    rng = np.random.default_rng(20 + n)
+    A = rng.normal(size=(n, n))
+    A[:, 0] = 0.0
+    x, d = jax.jit(solve_det)(jnp.asarray(A), jnp.asarray(rng.normal(size=n)))
+    assert float(d) == 0.0
+    assert not np.all(np.isfinite(np.asarray(x)))
+
+
+def test_newton_accepts_an_exact_singular_root():
+    """Newton started on a root where the Jacobian is singular returns it, converged."""
+    from jaxpursuit.branch._newton import newton
+
+    def G(v):  # the bordered system of x' = lam x - x^2 at its branch point (0, 0)
+        return jnp.stack([v[1] * v[0] - v[0] ** 2, v[1]])
+
+    v, conv, it = jax.jit(lambda v0: newton(G, v0, 1e-10, 8))(jnp.zeros(2))
+    assert bool(conv) and np.all(np.asarray(v) == 0.0) and int(it) == 1
+    # away from the root a singular Jacobian still fails (no step exists)
+    _, conv, _ = jax.jit(lambda v0: newton(lambda w: jnp.stack([w[0] ** 2 + 1.0, 0.0 * w[1]]),
+                                           v0, 1e-10, 8))(jnp.zeros(2))
+    assert not bool(conv)
+
+
 @pytest.mark.parametrize("n", [2, 3])
 def test_eigvals_closed_form(n):
     rng = np.random.default_rng(10 + n)

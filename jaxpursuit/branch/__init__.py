@@ -167,7 +167,7 @@ def _runner(problem: ContinuationProblem, max_steps: int, max_events: int, both:
     return run
 
 
-@filter_jit
+@filter_jit(small=True)
 def _run(problem, settings, start, stop, given, x0, direction, bounds, both):
     x0, p, start, stop, dir_sign, lo, hi = _lane_args(problem, start, stop, given, x0,
                                                       direction, bounds)

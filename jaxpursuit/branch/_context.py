@@ -65,7 +65,7 @@ class _Ctx:
         t = tt / nrm
         c = jnp.dot(border, t)
         t = jnp.where(c < 0, -t, t)
-        bp = d / jnp.abs(c)
+        bp = jnp.where(d == 0, 0.0, d / jnp.abs(c))  # exactly singular: no tangent, test 0
         return t, A, bp
 
     def jac_orig(self, u, A):

@@ -27,6 +27,10 @@ def newton(G, v0, tol, max_iter):
             (the step is applied, so the result is accurate to about ``tol**2``).
         max_iter: at most this many iterations (a traced value).
 
+    Where the Jacobian is singular (the step is not finite) and the residual is already
+    within the tolerance, the iterate is accepted as it is: at a branch point the bordered
+    Jacobian of a continuation is singular, and a refinement can land on the point exactly.
+
     Returns:
         ``(v, converged, iterations)``. A non-finite iterate stops the iteration with
         ``converged = False``.
@@ -40,6 +44,8 @@ def newton(G, v0, tol, max_iter):
         v, it, _, _ = c
         g, J = value_and_jacobian(G, v)
         dv, _ = solve_det(J, -g)
+        at_root = jnp.max(jnp.abs(g)) <= tol * (1.0 + jnp.max(jnp.abs(v)))
+        dv = jnp.where(at_root & ~jnp.all(jnp.isfinite(dv)), 0.0, dv)
         v_new = v + dv
         ok = jnp.all(jnp.isfinite(v_new))
         conv = ok & (jnp.max(jnp.abs(dv)) <= tol * (1.0 + jnp.max(jnp.abs(v_new))))
