@@ -15,6 +15,7 @@ Public API:
 
 import os as _os
 import sys as _sys
+import typing as _typing
 
 import jax
 
@@ -27,7 +28,6 @@ from ._cache import _enable_default, compilation_cache  # noqa: E402
 
 _enable_default()  # compiled programs persist on disk (JAXPURSUIT_CACHE=off to opt out)
 
-from . import simulate  # noqa: E402  (ensembles and time simulation)
 from ._version import __version__  # noqa: E402
 from .branch import (  # noqa: E402
     EVENT_KINDS,
@@ -58,6 +58,19 @@ from .models import (  # noqa: E402
 )
 from .stability import TYPES, classify  # noqa: E402
 from .sweeps import sweep  # noqa: E402
+
+if _typing.TYPE_CHECKING:  # pragma: no cover - for static tools
+    from . import simulate
+
+
+def __getattr__(name):
+    """``jaxpursuit.simulate`` (ensembles and time simulation) is imported on first use:
+    it loads diffrax, which a continuation or a sweep does not need."""
+    if name == "simulate":
+        import importlib
+
+        return importlib.import_module(".simulate", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "continuation",

@@ -173,6 +173,10 @@ class Model:
             points by the constraint that binds at engagement.
         parameter_sets: named sets of parameter values (``{"textbook": {"CD0": ...}}``),
             applied with :meth:`parameters` ``(set_name=...)``.
+        check: trace the functions once here (shapes only, no computation), so that one
+            of the wrong shape is a :class:`ModelError` at construction. The built-in
+            models, whose shapes the tests check, skip it (it costs tens of
+            milliseconds a model at import).
 
     The attributes ``f``, ``f_regular``, ``domain`` and ``constraints`` hold the given
     functions jitted (``jax.jit``): a program that evaluates them at many places traces
@@ -199,6 +203,7 @@ class Model:
         periodic: Mapping[str, float] | None = None,
         constraints: Mapping[str, Callable] | None = None,
         parameter_sets: Mapping[str, Mapping[str, float]] | None = None,
+        check: bool = True,
     ):
         if not states:
             raise ModelError("a model needs at least one state")
@@ -239,7 +244,8 @@ class Model:
             if s not in self.states:
                 raise ModelError(f"periodic state {s!r} is not a state of model {name!r}; "
                                  f"its states are: {', '.join(self.states)}")
-        self._check_shapes()
+        if check:
+            self._check_shapes()
 
     def _check_shapes(self) -> None:
         """Trace the model's functions once (shapes only, no computation) at the guess and

@@ -291,6 +291,7 @@ aero3d = Model(
     periodic={"phi": 2 * math.pi},
     constraints={"stall": _stall, "structure": _structure},
     parameter_sets=PARAMETER_SETS,
+    check=False,  # its shapes are checked by the tests
 )
 
 

@@ -80,6 +80,7 @@ deviated = Model(
     "at k cos(delta) = 1)",
     levels=("k*cos(delta)=1",),
     periodic={"phi": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
 
 
@@ -111,6 +112,7 @@ pronav = Model(
     description="proportional navigation chi_dot = N gamma_dot, rotating frame, look angle "
     "eps = chi - gamma (no equilibria for N != 1: ensembles and capture maps)",
     periodic={"phi": 2 * math.pi, "eps": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
 
 

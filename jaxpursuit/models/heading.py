@@ -178,6 +178,7 @@ turnlimited = Model(
     periodic={"phi": 2 * math.pi, "eps": 2 * math.pi},
     constraints={"stall": _stall, "structure": _structure},
     parameter_sets=PARAMETER_SETS,
+    check=False,  # its shapes are checked by the tests
 )
 
 

@@ -85,6 +85,7 @@ paper2d = Model(
     description="pure pursuit of a target on a circle, rotating frame (paper Eq. 3 & 5)",
     levels=("k=1",),
     periodic={"phi": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
 
 
@@ -124,6 +125,7 @@ paper3d = Model(
     derived=constants,
     levels=("k=1",),
     periodic={"phi": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
 
 
@@ -159,6 +161,7 @@ paper2d_rt = Model(
     description="paper2d in real time: dR/dt = a w sin(phi) - V, dphi/dt = a w cos(phi)/R - w",
     levels=("k=1",),
     periodic={"phi": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
 
 
@@ -209,4 +212,5 @@ paper3d_rt = Model(
     derived=constants,
     levels=("V=a*omega",),
     periodic={"phi": 2 * math.pi},
+    check=False,  # its shapes are checked by the tests
 )
