@@ -5,6 +5,7 @@ cycle bifurcations refined on the way (folds, period doublings, Neimark-Sacker p
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -19,10 +20,19 @@ from ..branch import (
     Level,
     Settings,
     continuation,
+    continuation_batch,
 )
 from ..models import Model, ModelError, get_model
 from ._flow import check_method, flow
-from ._shooting import _DETECT, _info, _unpack, floquet, monodromy, shooting_model
+from ._shooting import (
+    _DETECT,
+    _info,
+    _unpack,
+    floquet,
+    monodromy,
+    section_params,
+    shooting_model,
+)
 from ._start import CycleGuess
 
 __all__ = ["CycleBranch", "continue_cycles", "describe"]
@@ -145,7 +155,11 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         model: the model (object or name).
         param: the continued parameter.
         guess: a :class:`CycleGuess` (from :func:`from_hopf`, :func:`from_orbit`, or a
-            point and period known otherwise); or a period-doubling event (an entry of
+            point and period known otherwise); a list of them (a batch of families, one
+            compiled program for all: each with its own start, section and parameters,
+            which must name the same parameters; a list of :class:`CycleBranch` is
+            returned, and a family that fails has its status while the others finish);
+            or a period-doubling event (an entry of
             :attr:`CycleBranch.period_doublings`): the branch is then the family of cycles
             of twice the period born there (branch switching; ``steps`` and ``segments``
             are the event's, doubled; ``direction`` as for a branch point in
@@ -175,29 +189,20 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     """
     model = get_model(model)
     check_method(method)
+    if isinstance(guess, (list, tuple)):
+        return _continue_batch(model, param, list(guess), stop, settings, steps, segments,
+                               method, direction, period_doubling, levels, bounds,
+                               neimark_sacker, max_period)
     if isinstance(guess, dict):
         return _doubled(model, param, guess, stop, settings, direction, period_doubling,
                         levels, bounds, neimark_sacker, max_period)
-    others = {k: v for k, v in guess.params.items() if k != param}
-    p0 = model.parameters({**others, param: guess.value})
-    x = jnp.asarray(guess.x, jnp.float64)
-    if segments == 1:
-        pts = x[None]
-    else:
-        _, traj = flow(model.f, x, guess.period, p0, steps, record=True, method=method)
-        pts = traj[:: max(1, steps // segments)][:segments]
-    u0 = jnp.concatenate([pts.reshape(-1), jnp.asarray([guess.period], jnp.float64)])
-    sm = shooting_model(model, param, x, params={**others, param: guess.value}, steps=steps,
-                        segments=segments, guess=tuple(np.asarray(u0)), method=method)
     if max_period is not None and not (math.isfinite(max_period)
                                        and max_period > guess.period):
         raise ModelError(f"max_period = {max_period} must be a finite period above the "
                          f"first cycle's ({guess.period:g})")
-    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
-    prob = ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
-    b = continuation(prob, guess.value, stop, params=others, x0=u0,
-                     settings=settings or Settings(), direction=direction, bounds=bounds)
-    return describe(sm, b, others, max_period=max_period)
+    return _continue_batch(model, param, [guess], stop, settings, steps, segments, method,
+                           direction, period_doubling, levels, bounds, neimark_sacker,
+                           max_period, single=True)[0]
 
 
 def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
@@ -206,14 +211,20 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     Arguments:
         sm: a model from :func:`shooting_model`.
         b: a :class:`jaxpursuit.Branch` of ``sm`` (single, not batched).
-        params: the parameters other than the continued one.
+        params: the parameters other than the continued one (the section's among them,
+            where they are not ``sm``'s defaults).
         max_period: where the branch's level ``period = max_period`` was reached, the
             family ends there (status ``period_unbounded``).
 
     Returns:
         a :class:`CycleBranch`.
     """
-    n, m, k = _info(sm)
+    return _describe_lanes(sm, [b], [dict(params or {})], max_period)[0]
+
+
+def _lane_points(b, max_period):
+    """A lane's cycles (parameter values ``P``, shooting states ``U``), status and events;
+    where the period reached ``max_period``, the family ends at that refined point."""
     cnt = int(b.count)
     status = STATUS[int(b.status)]
     ev = b.event_list()
@@ -226,24 +237,76 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     if status == "period_unbounded":  # the refined end, where the period is max_period
         P = np.append(P, ends[0]["param"])
         U = np.vstack([U, np.asarray(list(ends[0]["state"].values()))[None]])
-        cnt += 1
-    base = sm.base_model
-    name = b.param_name
+        ev = [e for e in ev if e["step"] < cnt]  # the events up to the end
+    return P, U, status, ev
 
-    @jit
-    def one(u, value):
-        p = base.parameters({**(params or {}), name: value})
+
+@functools.partial(jit, static_argnums=(0, 1))
+def _orbits(sm, name, U, P, Q):
+    """Per cycle (leading axis): period, state minimum and maximum over the integration
+    grid, monodromy matrix; ``Q`` the base model's other parameters per cycle."""
+    n, m, k = _info(sm)
+    base = sm.base_model
+
+    def one(u, value, q):
+        p = base.parameters({**q, name: value})
         xs, T = _unpack(u, n, m)
         trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True,
                                         method=sm.shooting["method"])[1])(xs)
         flat = trajs.reshape(-1, n)
         return T, flat.min(0), flat.max(0), monodromy(sm, u, p)
 
-    if cnt:
-        T, lo, hi, M = jax.vmap(one)(jnp.asarray(U), jnp.asarray(P))
-        T, lo, hi, M = (np.asarray(a) for a in (T, lo, hi, M))
-    else:
-        T, lo, hi, M = np.zeros(0), np.zeros((0, n)), np.zeros((0, n)), np.zeros((0, n, n))
+    return jax.vmap(one)(U, P, Q)
+
+
+def _describe_lanes(sm: Model, lanes, params, max_period) -> list:
+    """:func:`describe` of several branches of ``sm`` (``params``: each one's parameters
+    other than the continued one), their cycles' orbits computed in one batch (padded to
+    a power of two, so that batches of other sizes share the compiled program)."""
+    n, _, _ = _info(sm)
+    base = sm.base_model
+    name = lanes[0].param_name
+    xs_names, vs_names = sm.shooting["section"]
+    pts = [_lane_points(b, max_period) for b in lanes]
+    sizes = [len(P) for P, _, _, _ in pts]
+    total = sum(sizes)
+    if total:
+        N = max(8, 1 << (total - 1).bit_length())
+        P = np.concatenate([P for P, _, _, _ in pts])
+        U = np.concatenate([U for _, U, _, _ in pts])
+        keys = [k for k in base.params if k != name]
+        Q = {k: np.concatenate([np.full(sz, float(q.get(k, base.params[k].default)))
+                                for sz, q in zip(sizes, params)]) for k in keys}
+        pad = N - total
+        P = np.concatenate([P, np.repeat(P[-1:], pad)])
+        U = np.vstack([U, np.repeat(U[-1:], pad, 0)])
+        Q = {k: np.concatenate([v, np.repeat(v[-1:], pad)]) for k, v in Q.items()}
+        T, lo, hi, M = (np.asarray(a)[:total] for a in _orbits(sm, name, jnp.asarray(U),
+                                                                 jnp.asarray(P), Q))
+    out, at = [], 0
+    for b, q, (P_l, U_l, status, ev), sz in zip(lanes, params, pts, sizes):
+        sl = slice(at, at + sz)
+        at += sz
+        if sz:
+            T_l, lo_l, hi_l, M_l = T[sl], lo[sl], hi[sl], M[sl]
+        else:
+            T_l, lo_l, hi_l, M_l = (np.zeros(0), np.zeros((0, n)), np.zeros((0, n)),
+                                    np.zeros((0, n, n)))
+        base_q = {k: float(v) for k, v in q.items() if k in base.params}
+        x_ref = [float(q.get(k, sm.params[k].default)) for k in xs_names]
+        v_ref = [float(q.get(k, sm.params[k].default)) for k in vs_names]
+        out.append(_assemble(sm, b, base_q, P_l, U_l, status, ev, T_l, lo_l, hi_l, M_l,
+                             x_ref, v_ref))
+    return out
+
+
+def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> CycleBranch:
+    """A lane's :class:`CycleBranch` from its cycles and their orbits: the multipliers,
+    stability and the cycle bifurcations among its events."""
+    n, _, _ = _info(sm)
+    base = sm.base_model
+    name = b.param_name
+    cnt = len(P)
     mult = np.zeros((cnt, n), complex)
     err = np.zeros(cnt)
     stable = np.zeros(cnt, bool)
@@ -254,21 +317,17 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
         mult[i] = mu
         err[i] = abs(mu[j] - 1.0)
         stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
-    if status == "period_unbounded":  # the events up to the end (cnt - 1: the end itself)
-        ev = [e for e in ev if e["step"] < cnt - 1]
     shoot = sm.shooting
-    setup = {"x_ref": [float(z) for z in np.asarray(shoot["x_ref"])],
-             "v_ref": [float(z) for z in np.asarray(shoot["v_ref"])],
+    setup = {"x_ref": list(x_ref), "v_ref": list(v_ref),
              "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
-             "method": shoot["method"],
-             "params": {k: float(v) for k, v in (params or {}).items()}}
+             "method": shoot["method"], "params": dict(params)}
     pds = [{**e, "cycle": setup} for e in ev
            if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
     nss = []
     for e in ev:
         if e["kind"] != "level" or e.get("expr") != NS_EXPR:
             continue
-        p_e = base.parameters({**(params or {}), name: e["param"]})
+        p_e = base.parameters({**params, name: e["param"]})
         mu = floquet(sm, np.asarray(list(e["state"].values())), p_e)
         pair = mu[(np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1.0) < 1e-6)]
         if pair.size:  # else a neutral saddle cycle (a real pair mu, 1/mu)
@@ -277,6 +336,100 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
                        [e for e in ev if e["kind"] == "fold"], pds, nss, status)
+
+
+#: Shooting problems kept for reuse: (model, param, steps, segments, method, levels,
+#: period doubling, Neimark-Sacker, max_period) -> (shooting model, problem). The section
+#: is a parameter, so a later family of the same model and settings is the same problem,
+#: and its compiled programs are reused in the process.
+_PROBLEMS: dict = {}
+_PROBLEMS_MAX = 32
+
+
+def _problem(model, param, x_ref, v_ref, steps, segments, method, levels, period_doubling,
+             neimark_sacker, max_period):
+    """The shooting model (its section's defaults through ``x_ref``) and the continuation
+    problem of a family, the same objects for the same model and settings."""
+    key = (model, param, steps, segments, method, tuple(levels), period_doubling,
+           neimark_sacker, max_period)
+    try:
+        hit = _PROBLEMS.get(key)
+    except TypeError:  # levels that cannot be hashed: a problem of its own
+        key, hit = None, None
+    if hit is not None:
+        return hit
+    sm = shooting_model(model, param, x_ref, v_ref=v_ref, steps=steps, segments=segments,
+                        method=method)
+    lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
+    out = sm, ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
+    if key is not None:
+        if len(_PROBLEMS) >= _PROBLEMS_MAX:
+            _PROBLEMS.pop(next(iter(_PROBLEMS)))
+        _PROBLEMS[key] = out
+    return out
+
+
+def _start_state(model, guess: CycleGuess, steps, segments, method):
+    """The shooting state ``(x0 ..., T)`` of a first cycle (with ``segments`` points
+    along its orbit)."""
+    p0 = model.parameters({**guess.params, guess.param: guess.value})
+    x = jnp.asarray(guess.x, jnp.float64)
+    if segments == 1:
+        pts = x[None]
+    else:
+        _, traj = flow(model.f, x, guess.period, p0, steps, record=True, method=method)
+        pts = traj[:: max(1, steps // segments)][:segments]
+    return np.concatenate([np.asarray(pts).reshape(-1), [float(guess.period)]])
+
+
+def _continue_batch(model, param, guesses, stop, settings, steps, segments, method,
+                    direction, period_doubling, levels, bounds, neimark_sacker,
+                    max_period, single=False) -> list:
+    """A batch of cycle families (:func:`continue_cycles` with a list of guesses): one
+    shooting model whose section is a parameter, so the lanes run in lock-step in one
+    program (:func:`jaxpursuit.continuation_batch`)."""
+    if not guesses or not all(isinstance(g, CycleGuess) for g in guesses):
+        raise ModelError("a batch of cycle families needs a non-empty list of CycleGuess")
+    keys = {k for k in guesses[0].params if k != param}
+    for i, g in enumerate(guesses):
+        if g.param != param:
+            raise ModelError(f"guess {i} is for {g.param!r}, not {param!r}")
+        if {k for k in g.params if k != param} != keys:
+            raise ModelError(f"guess {i} names the parameters {sorted(g.params)}, guess 0 "
+                             f"{sorted(keys)}: give every guess the same parameters")
+        if np.shape(g.x) != (model.n,):
+            raise ModelError(f"guess {i}: x has shape {np.shape(g.x)}, expected ({model.n},)")
+    if max_period is not None and not (math.isfinite(max_period) and max_period > max(
+            g.period for g in guesses)):
+        raise ModelError(f"max_period = {max_period} must be a finite period above every "
+                         f"first cycle's (up to {max(g.period for g in guesses):g})")
+    others = [{k: float(g.params[k]) for k in keys} for g in guesses]
+    U0 = np.stack([_start_state(model, g, steps, segments, method) for g in guesses])
+    X = np.stack([np.asarray(g.x, float) for g in guesses])
+    V = np.stack([np.asarray(model.f(jnp.asarray(x), model.parameters(
+        {**q, param: g.value})), float) for x, q, g in zip(X, others, guesses)])
+    bad = [i for i, v in enumerate(V) if not np.linalg.norm(v) > 0]
+    if bad:
+        raise ModelError(f"guess {bad[0]}: the flow vanishes at its point (an equilibrium),"
+                         " so it fixes no section; give a point on the orbit")
+    sm, prob = _problem(model, param, X[0], V[0], steps, segments, method, levels,
+                        period_doubling, neimark_sacker, max_period)
+    sec = section_params(sm, X, V)
+    settings = settings or Settings()
+    if single:  # one family: the one-branch program
+        b = continuation(prob, guesses[0].value, stop, x0=U0[0], settings=settings,
+                         params={**others[0], **{k: v[0] for k, v in sec.items()}},
+                         direction=direction, bounds=bounds)
+        lanes = [b]
+    else:
+        lane_params = {k: np.array([q[k] for q in others]) for k in keys}
+        lane_params.update({k: np.asarray(v) for k, v in sec.items()})
+        B = continuation_batch(prob, np.array([g.value for g in guesses]), stop,
+                               params=lane_params, x0=U0, settings=settings,
+                               direction=direction, bounds=bounds)
+        lanes = [jax.tree.map(lambda z, i=i: z[i], B) for i in range(len(guesses))]
+    per_lane = [{**q, **{k: float(v[i]) for k, v in sec.items()}} for i, q in enumerate(others)]
+    return _describe_lanes(sm, lanes, per_lane, max_period)
 
 
 def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling, levels,
@@ -297,16 +450,16 @@ def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling,
         raise ModelError(f"the event's state has {u.size} values, expected {n * m + 1}")
     xs, T = u[: n * m], u[n * m]
     u2 = np.concatenate([xs, xs, [2.0 * T]])
-    sm2 = shooting_model(model, param, setup["x_ref"], v_ref=setup["v_ref"],
-                         steps=2 * m * k, segments=2 * m, guess=tuple(u2),
-                         method=setup.get("method", "rk8"))
+    sm2, prob = _problem(model, param, np.asarray(setup["x_ref"], float),
+                         np.asarray(setup["v_ref"], float), 2 * m * k, 2 * m,
+                         setup.get("method", "rk8"), levels, period_doubling,
+                         neimark_sacker, max_period)
+    sec = {k: float(v) for k, v in section_params(sm2, setup["x_ref"], setup["v_ref"]).items()}
     d = np.asarray(pd["direction"], float)  # (xs, T, p) of the T cycles
     d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
     event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
               "state": dict(zip(sm2.states, (float(z) for z in u2))),
               "direction": list(d2 / np.linalg.norm(d2))}
-    lv = _cycle_levels(sm2, levels, period_doubling, neimark_sacker, max_period)
-    prob = ContinuationProblem(sm2, param, levels=lv, detect=_DETECT)
-    b = continuation(prob, event2, stop, params=others, settings=settings or Settings(),
-                     direction=direction, bounds=bounds)
-    return describe(sm2, b, others, max_period=max_period)
+    b = continuation(prob, event2, stop, params={**others, **sec},
+                     settings=settings or Settings(), direction=direction, bounds=bounds)
+    return _describe_lanes(sm2, [b], [{**others, **sec}], max_period)[0]

@@ -10,7 +10,9 @@ A cycle of ``dx/dt = f(x, p)`` through ``x0`` with period ``T`` is a zero of
 predictor, corrector, step control and events (a fold of the augmented model is a fold
 of cycles). With ``segments = m > 1`` the state holds ``m`` points along the orbit and
 the residual matches each segment's end to the next point (multiple shooting), which
-keeps the Jacobian well conditioned for orbits that expand strongly.
+keeps the Jacobian well conditioned for orbits that expand strongly. The section's point
+and normal are parameters of the shooting model (:func:`section_params`), so a batch of
+families with a section each is one program.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..models import Model, ModelError, get_model
+from ..models import Model, ModelError, Param, get_model
 from ._flow import check_method, flow
 
 # the engine detectors used on the shooting model: folds of cycles, branch points (where
@@ -27,7 +29,7 @@ from ._flow import check_method, flow
 # the cycle, so the spectral detectors are off
 _DETECT = frozenset({"fold", "branch_point", "levels"})
 
-__all__ = ["shooting_model", "monodromy", "floquet"]
+__all__ = ["shooting_model", "section_params", "monodromy", "floquet"]
 
 
 def _period_name(model: Model) -> str:
@@ -63,7 +65,9 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
 
     Returns:
         a :class:`jaxpursuit.Model` with states ``x_k ...`` (per segment) and ``period``,
-        the same parameters, and the field ``G``.
+        the same parameters and the section's (``section_x_<state>``,
+        ``section_v_<state>``, defaults ``x_ref`` and the unit ``v_ref``), and the
+        field ``G``.
     """
     model = get_model(model)
     model.check_name(param)
@@ -82,9 +86,14 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
                          "a point on the orbit or an explicit v_ref")
     v_ref = v_ref / jnp.linalg.norm(v_ref)
     seg_steps = max(1, steps // segments)
+    # the section is data (parameters of the shooting model, defaults x_ref and v_ref):
+    # a batch of families, each with its own section, is one program
+    xs_names, vs_names = _section_names(model)
 
     def G(u, p):
         xs, T = _unpack(u, n, segments)
+        x_ref = jnp.stack([p[k] for k in xs_names])
+        v_ref = jnp.stack([p[k] for k in vs_names])
         ends = jax.vmap(lambda x: flow(model.f, x, T / segments, p, seg_steps,
                                        method=method))(xs)
         match = (ends - jnp.roll(xs, -1, axis=0)).reshape(-1)
@@ -97,13 +106,38 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
     names = names + (_period_name(model),)
     if guess is None:
         guess = tuple(float(v) for v in np.tile(np.asarray(x_ref), segments)) + (1.0,)
-    sm = Model(f"{model.name}_cycles", G, names, dict(model.params),
+    section = {**{k: Param(float(z)) for k, z in zip(xs_names, np.asarray(x_ref))},
+               **{k: Param(float(z)) for k, z in zip(vs_names, np.asarray(v_ref))}}
+    sm = Model(f"{model.name}_cycles", G, names, {**model.params, **section},
                guess=tuple(float(g) for g in guess), time=model.time,
                description=f"shooting residual of the cycles of {model.name}")
     sm.base_model = model
     sm.shooting = {"n": n, "segments": segments, "steps": seg_steps, "x_ref": x_ref,
-                   "v_ref": v_ref, "method": method}
+                   "v_ref": v_ref, "method": method, "section": (xs_names, vs_names)}
     return sm
+
+
+def _section_names(model: Model):
+    """The shooting model's parameter names of the section's point and normal (one per
+    state of ``model``, clear of its own names)."""
+    taken = set(model.states) | set(model.params)
+    pre = "section_"
+    while any(k.startswith(pre) for k in taken):
+        pre = "_" + pre
+    return (tuple(f"{pre}x_{s}" for s in model.states),
+            tuple(f"{pre}v_{s}" for s in model.states))
+
+
+def section_params(sm: Model, x_ref, v_ref) -> dict:
+    """The parameters of the shooting model ``sm`` that place its section through
+    ``x_ref`` normal to ``v_ref`` (shapes ``(..., n)``: a batch of sections; the normal
+    is scaled to unit length)."""
+    xs_names, vs_names = sm.shooting["section"]
+    x_ref = jnp.asarray(x_ref, jnp.float64)
+    v_ref = jnp.asarray(v_ref, jnp.float64)
+    v_ref = v_ref / jnp.linalg.norm(v_ref, axis=-1, keepdims=True)
+    return {**{k: x_ref[..., i] for i, k in enumerate(xs_names)},
+            **{k: v_ref[..., i] for i, k in enumerate(vs_names)}}
 
 
 def _info(sm: Model):

@@ -116,3 +116,36 @@ def test_fold_of_cycles():
     r = np.hypot(cb.x0[:, 0], cb.x0[:, 1])
     np.testing.assert_allclose(cb.param, -(2 * r**2 - r**4), atol=1e-8)
     np.testing.assert_array_equal(cb.stable, r > 1)
+
+
+def test_batch_of_families_equals_single_calls():
+    """A list of guesses is a batch of families in one program (each with its own section
+    and parameters): every family equals its single call, a family that cannot start is
+    flagged while the others finish, and a later single call reuses the shooting model."""
+    m = _normal_form(+2.0, quintic=-1.0)
+    guesses = []
+    for w, mu0 in [(2.0, -0.5), (1.5, -0.6), (3.0, -0.4)]:
+        s = 1 - np.sqrt(1 + mu0)
+        guesses.append(cycles.CycleGuess("mu", mu0, np.array([np.sqrt(s), 0.0]),
+                                         2 * np.pi / w, {"w": w}))
+    # no cycle of this model passes through (0.3, 0) at mu = -1.5 (all radii are > 0.54)
+    guesses.append(cycles.CycleGuess("mu", -1.5, np.array([0.3, 0.0]), 2.0, {"w": 2.0}))
+    cbs = cycles.continue_cycles(m, "mu", guesses, -2.0, bounds=(-2.0, -0.3))
+    assert [cb.status for cb in cbs] == ["reached_end"] * 3 + ["nonfinite"]
+    assert len(cbs[3].param) == 0
+    for g, cb in zip(guesses[:3], cbs[:3]):
+        (fold,) = cb.folds
+        assert fold["param"] == pytest.approx(-1.0, abs=1e-8)
+        np.testing.assert_allclose(cb.period, 2 * np.pi / g.params["w"], atol=1e-8)
+        one = cycles.continue_cycles(m, "mu", g, -2.0, bounds=(-2.0, -0.3))
+        assert one.model is cb.model  # the same problem: its programs are compiled once
+        assert len(one.param) == len(cb.param)
+        np.testing.assert_allclose(cb.param, one.param, atol=1e-12)
+        np.testing.assert_allclose(cb.x0, one.x0, atol=1e-12)
+        np.testing.assert_allclose(cb.period, one.period, atol=1e-12)
+        np.testing.assert_allclose(cb.multipliers, one.multipliers, atol=1e-10)
+        np.testing.assert_array_equal(cb.stable, one.stable)
+        assert one.folds[0]["param"] == pytest.approx(fold["param"], abs=1e-12)
+    with pytest.raises(jp.ModelError, match="same parameters"):
+        cycles.continue_cycles(m, "mu", [guesses[0], cycles.CycleGuess(
+            "mu", -0.5, guesses[0].x, 3.0, {})], -2.0)
