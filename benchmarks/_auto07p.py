@@ -299,22 +299,23 @@ def locate(src=None, log=print):
                       f"a tarball or an unpacked tree), or {ENV_TREE} (a built tree)")
 
 
-def model_exe(tree):
-    """The model linked against AUTO-07p's library (compiled once per tree and model)."""
+def model_exe(tree, source=MODEL_F90, name="paper3d"):
+    """A model (Fortran ``source``) linked against AUTO-07p's library (compiled once per
+    tree and model)."""
     fc = _gfortran()
-    key = hashlib.sha256((str(Path(tree).resolve()) + MODEL_F90).encode()).hexdigest()[:12]
+    key = hashlib.sha256((str(Path(tree).resolve()) + source).encode()).hexdigest()[:12]
     d = cache_dir() / "models" / key
-    exe = d / "paper3d.exe"
+    exe = d / f"{name}.exe"
     if exe.is_file():
         return exe
     d.mkdir(parents=True, exist_ok=True)
-    (d / "paper3d.f90").write_text(MODEL_F90)
-    for cmd in ([fc, "-O", "-fopenmp", "-c", "paper3d.f90"],
-                [fc, "-fopenmp", "paper3d.o", "-o", "paper3d.exe.tmp", *_library(tree)]):
+    (d / f"{name}.f90").write_text(source)
+    for cmd in ([fc, "-O", "-fopenmp", "-c", f"{name}.f90"],
+                [fc, "-fopenmp", f"{name}.o", "-o", f"{name}.exe.tmp", *_library(tree)]):
         r = subprocess.run(cmd, cwd=d, capture_output=True, text=True)
         if r.returncode != 0:
             raise Unavailable(f"model build failed: {' '.join(cmd[:3])}: {r.stderr[-400:]}")
-    os.replace(d / "paper3d.exe.tmp", exe)
+    os.replace(d / f"{name}.exe.tmp", exe)
     return exe
 
 

@@ -202,7 +202,7 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
                          f"first cycle's ({guess.period:g})")
     return _continue_batch(model, param, [guess], stop, settings, steps, segments, method,
                            direction, period_doubling, levels, bounds, neimark_sacker,
-                           max_period, single=True)[0]
+                           max_period)[0]
 
 
 def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
@@ -384,7 +384,7 @@ def _start_state(model, guess: CycleGuess, steps, segments, method):
 
 def _continue_batch(model, param, guesses, stop, settings, steps, segments, method,
                     direction, period_doubling, levels, bounds, neimark_sacker,
-                    max_period, single=False) -> list:
+                    max_period) -> list:
     """A batch of cycle families (:func:`continue_cycles` with a list of guesses): one
     shooting model whose section is a parameter, so the lanes run in lock-step in one
     program (:func:`jaxpursuit.continuation_batch`)."""
@@ -416,18 +416,14 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
                         period_doubling, neimark_sacker, max_period)
     sec = section_params(sm, X, V)
     settings = settings or Settings()
-    if single:  # one family: the one-branch program
-        b = continuation(prob, guesses[0].value, stop, x0=U0[0], settings=settings,
-                         params={**others[0], **{k: v[0] for k, v in sec.items()}},
-                         direction=direction, bounds=bounds)
-        lanes = [b]
-    else:
-        lane_params = {k: np.array([q[k] for q in others]) for k in keys}
-        lane_params.update({k: np.asarray(v) for k, v in sec.items()})
-        B = continuation_batch(prob, np.array([g.value for g in guesses]), stop,
-                               params=lane_params, x0=U0, settings=settings,
-                               direction=direction, bounds=bounds)
-        lanes = [jax.tree.map(lambda z, i=i: z[i], B) for i in range(len(guesses))]
+    # a batch (of one family, too: the one-branch program is compiled for runs of
+    # milliseconds, and a family of cycles integrates the flow at every step)
+    lane_params = {k: np.array([q[k] for q in others]) for k in keys}
+    lane_params.update({k: np.asarray(v) for k, v in sec.items()})
+    B = continuation_batch(prob, np.array([g.value for g in guesses]), stop,
+                           params=lane_params, x0=U0, settings=settings,
+                           direction=direction, bounds=bounds)
+    lanes = [jax.tree.map(lambda z, i=i: z[i], B) for i in range(len(guesses))]
     per_lane = [{**q, **{k: float(v[i]) for k, v in sec.items()}} for i, q in enumerate(others)]
     return _describe_lanes(sm, lanes, per_lane, max_period)
 
