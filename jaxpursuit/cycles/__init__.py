@@ -7,6 +7,9 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 - :func:`from_orbit`: a first cycle from a trajectory that returns to its section.
 - :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
   and stability (:class:`CycleBranch`).
+- :func:`sweep_cycles`: a family at every point of a grid of other parameters, and the
+  quantities read off it (the period and state range at given values, the first fold of
+  cycles and period doubling) as a dataset, through the grid machinery of sweeps.
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
 - :func:`flow`: the differentiable fixed-step RK flow used throughout (explicit 8th order,
   or the implicit Kvaerno5 for stiff cycles).
@@ -16,6 +19,7 @@ from ._family import CycleBranch, continue_cycles, describe
 from ._flow import flow
 from ._shooting import floquet, monodromy, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
+from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "CycleGuess", "CycleBranch"]
+           "floquet", "flow", "CycleGuess", "CycleBranch", "sweep_cycles"]
