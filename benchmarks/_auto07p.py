@@ -66,6 +66,21 @@ ENV_SRC = "JAXPURSUIT_AUTO07P_SRC"
 # Table 1 aircraft, as in jaxpursuit.models.paper
 TABLE1 = {"m": 15118.35, "Tm": 49817.6, "S": 37.16, "CD": 0.1423, "rho": 1.225}
 
+# the user routines AUTO-07p links against that these models leave empty
+STUBS_F90 = """
+SUBROUTINE BCND
+END SUBROUTINE BCND
+
+SUBROUTINE ICND
+END SUBROUTINE ICND
+
+SUBROUTINE FOPT
+END SUBROUTINE FOPT
+
+SUBROUTINE PVLS
+END SUBROUTINE PVLS
+"""
+
 MODEL_F90 = """\
 ! The paper's 3-D pursuit model (Table 1 aircraft), desingularised: phi' times r, so the
 ! engagement r -> 0, k = 1 is a regular fold of the equilibria in eta.
@@ -135,19 +150,7 @@ SUBROUTINE STPNT(NDIM, U, PAR, T)
   U(2) = ASIN(K)
   U(1) = COS(U(2))
 END SUBROUTINE STPNT
-
-SUBROUTINE BCND
-END SUBROUTINE BCND
-
-SUBROUTINE ICND
-END SUBROUTINE ICND
-
-SUBROUTINE FOPT
-END SUBROUTINE FOPT
-
-SUBROUTINE PVLS
-END SUBROUTINE PVLS
-""".format(**{k: repr(v) for k, v in TABLE1.items()})
+""".format(**{k: repr(v) for k, v in TABLE1.items()}) + STUBS_F90
 
 
 @dataclass

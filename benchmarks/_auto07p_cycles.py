@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._auto07p import _exec, _runs, _type, model_exe, read_fort8
+from ._auto07p import STUBS_F90, _exec, _runs, _type, model_exe, read_fort8
 
 CYCLES_F90 = """\
 ! Hopf normal form with a decaying third state; U = (x, y, z), PAR(1) = mu, PAR(2) = w,
@@ -85,19 +85,7 @@ SUBROUTINE STPNT(NDIM, U, PAR, T)
   U(2) = SQRT(MU0) * SIN(TWOPI * T)
   U(3) = 0
 END SUBROUTINE STPNT
-
-SUBROUTINE BCND
-END SUBROUTINE BCND
-
-SUBROUTINE ICND
-END SUBROUTINE ICND
-
-SUBROUTINE FOPT
-END SUBROUTINE FOPT
-
-SUBROUTINE PVLS
-END SUBROUTINE PVLS
-"""
+""" + STUBS_F90
 
 
 @dataclass
