@@ -19,7 +19,9 @@ with ``--full``, 2 with ``--quick``):
   ``a``, then the fold continued in (``a``, ``eta``) with a user point at every grid ``a``.
 
 Each round checks every answer against the closed form ``eta_min = C2 / C1`` at every
-grid point (1e-8 relative; AUTO writes 11 digits) before a time counts; the table
+grid point (1e-8 relative; AUTO writes 11 digits) before a time counts (an AUTO form
+whose answers disagree prints ``FAIL: ...``, is reported as failed without a ratio, and
+the other forms run on; ``--forms`` times only the named forms); the table
 reports medians over the rounds and the ratio AUTO / ours per grid point (> 1: ours is
 faster), by wall time and by CPU time (ours uses every core through XLA's threads, one
 AUTO process one core). How AUTO-07p is found or built, and the AUTO model and constants:
@@ -83,26 +85,39 @@ def _auto(form, exe, g, st, cores):
             "steps_mean": steps, "processes": r["processes"]}
 
 
-def one_grid(n, exe, rounds, st, cores):
+def one_grid(n, exe, rounds, st, cores, forms=FORMS):
     from .bench_sweep import check, grid, run_sweep
 
     g = grid(n)
-    t0 = time.perf_counter()
-    check(run_sweep(n))  # compile (or find compiled) before the timed rounds
-    first = time.perf_counter() - t0
+    first = first_seeded = None
+    if "ours" in forms:
+        t0 = time.perf_counter()
+        check(run_sweep(n))  # compile (or find compiled) before the timed rounds
+        first = time.perf_counter() - t0
     t0 = time.perf_counter()
     check(run_sweep(n, method="seeded"))
     first_seeded = time.perf_counter() - t0
     auto.branch_per_point(exe, g["a"][:4], g["omega"][:4], st)  # warm the executable
-    forms = [f for f in FORMS if f != "auto_point_cores" or cores > 1]
+    forms = [f for f in FORMS if f in forms and (f != "auto_point_cores" or cores > 1)]
     samples = {f: [] for f in forms}
+    failed = {}  # an AUTO form whose answers disagree: reported, no ratio, the rest runs
     load = [round(os.getloadavg()[0], 2)]
     for k in range(rounds):
         order = forms[k % len(forms):] + forms[:k % len(forms)]
         for f in order:
-            samples[f].append(_ours(n) if f == "ours" else _ours(n, "seeded")
-                              if f == "ours_seeded" else _auto(f, exe, g, st, cores))
+            if f in failed:
+                continue
+            if f.startswith("auto"):
+                try:
+                    samples[f].append(_auto(f, exe, g, st, cores))
+                except Disagreement as e:  # (it printed the FAIL line)
+                    failed[f] = e.msg
+                continue
+            samples[f].append(_ours(n) if f == "ours" else _ours(n, "seeded"))
         load.append(round(os.getloadavg()[0], 2))
+    if failed:
+        print("  (no ratio for: " + ", ".join(failed) + ")", flush=True)
+    forms = [f for f in forms if f not in failed]
     pts = n * n
     rows = []
     for f in forms:
@@ -116,17 +131,19 @@ def one_grid(n, exe, rounds, st, cores):
                      "max_rel_err": max(x["max_rel_err"] for x in s),
                      "steps_mean": s[0]["steps_mean"], "located": s[0].get("located"),
                      "processes": s[0].get("processes")})
-    ours, seeded = rows[0], rows[1]
+    by = {r["form"]: r for r in rows}
+    ours, seeded = by.get("ours", by["ours_seeded"]), by["ours_seeded"]
     for r in rows:
         r["ratio"] = r["us_per_point"] / ours["us_per_point"]
         r["cpu_ratio"] = r["cpu_us_per_point"] / ours["cpu_us_per_point"]
         r["ratio_seeded"] = r["us_per_point"] / seeded["us_per_point"]
         r["cpu_ratio_seeded"] = r["cpu_us_per_point"] / seeded["cpu_us_per_point"]
     return {"grid": n, "rounds": rounds, "ours_first_call_s": first,
-            "seeded_first_call_s": first_seeded, "load_avg_1min": load, "rows": rows}
+            "seeded_first_call_s": first_seeded, "load_avg_1min": load, "rows": rows,
+            "failed": failed}
 
 
-def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None):
+def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None, forms=FORMS):
     sizes = sizes or ([16] if quick else [64, 256] if full else [64])
     rounds = rounds or (2 if quick else 3 if full else 5)
     try:
@@ -139,12 +156,9 @@ def run(quick=False, full=False, sizes=None, rounds=None, auto_src=None):
     print(f"  AUTO-07p: {tree}; {st.describe()}", flush=True)
     grids = []
     for n in sizes:
-        grids.append(one_grid(n, exe, rounds, st, cores))
-        r = {x["form"]: x for x in grids[-1]["rows"]}
-        print(f"  {n}x{n}: ours {r['ours']['us_per_point']:.1f} us/point (seeded "
-              f"{r['ours_seeded']['us_per_point']:.1f}), AUTO-07p branch "
-              f"per point {r['auto_point']['us_per_point']:.1f}, fold locus "
-              f"{r['auto_fold']['us_per_point']:.1f}", flush=True)
+        grids.append(one_grid(n, exe, rounds, st, cores, forms))
+        print(f"  {n}x{n}: " + ", ".join(f"{x['name']} {x['us_per_point']:.1f} us/point"
+                                        for x in grids[-1]["rows"]), flush=True)
     return {"auto_tree": str(tree), "settings": st.describe(), "cores": cores,
             "processes_of_ours": "one (XLA's threads on every core)",
             "grids": grids}
@@ -180,6 +194,10 @@ def markdown(res):
                      f"{r['ratio_seeded']:.2f} | {r['cpu_us_per_point']:.1f} us | "
                      f"{r['cpu_ratio']:.2f} | {r['cpu_ratio_seeded']:.2f} | "
                      f"{r['steps_mean']:.0f} | {r['max_rel_err']:.1e} |")
+    for g in res["grids"]:
+        for f, why in g.get("failed", {}).items():
+            L.append(f"| {g['grid']} x {g['grid']} | {LABELS[f].format(p=res['cores'])} | "
+                     f"failed: {why} | | | | | | | |")
     L += ["", f"AUTO-07p settings: {res['settings']}. Medians over interleaved rounds "
           "(1-minute load average per round: " + "; ".join(
               f"{g['grid']}^2 {g['load_avg_1min']}" for g in res["grids"]) + "). Steps: "
@@ -196,10 +214,14 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--auto-src", default=None, help="AUTO-07p source (tarball or tree)")
+    ap.add_argument("--forms", nargs="+", choices=FORMS, default=list(FORMS),
+                    help="the forms to time (the seeded method is always timed: the "
+                         "ratios are to it)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     print(f"# AUTO-07p side by side; {machine()}")
-    res = run(args.quick, args.full, args.sizes, args.rounds, args.auto_src)
+    res = run(args.quick, args.full, args.sizes, args.rounds, args.auto_src,
+              tuple(set(args.forms) | {"ours_seeded"}))
     show(res)
     if args.json:
         with open(args.json, "w") as fh:
