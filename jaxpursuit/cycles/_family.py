@@ -196,10 +196,6 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     if isinstance(guess, dict):
         return _doubled(model, param, guess, stop, settings, direction, period_doubling,
                         levels, bounds, neimark_sacker, max_period)
-    if max_period is not None and not (math.isfinite(max_period)
-                                       and max_period > guess.period):
-        raise ModelError(f"max_period = {max_period} must be a finite period above the "
-                         f"first cycle's ({guess.period:g})")
     return _continue_batch(model, param, [guess], stop, settings, steps, segments, method,
                            direction, period_doubling, levels, bounds, neimark_sacker,
                            max_period)[0]
@@ -401,8 +397,8 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
             raise ModelError(f"guess {i}: x has shape {np.shape(g.x)}, expected ({model.n},)")
     if max_period is not None and not (math.isfinite(max_period) and max_period > max(
             g.period for g in guesses)):
-        raise ModelError(f"max_period = {max_period} must be a finite period above every "
-                         f"first cycle's (up to {max(g.period for g in guesses):g})")
+        raise ModelError(f"max_period = {max_period} must be a finite period above the "
+                         f"first cycle's ({max(g.period for g in guesses):g}, the largest)")
     others = [{k: float(g.params[k]) for k in keys} for g in guesses]
     U0 = np.stack([_start_state(model, g, steps, segments, method) for g in guesses])
     X = np.stack([np.asarray(g.x, float) for g in guesses])

@@ -76,7 +76,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     """
     import xarray as xr
 
-    from ._family import _cycle_levels, _problem
+    from ._family import _cycle_levels, _problem, _start_state
 
     model = get_model(model)
     model.check_name(param)
@@ -104,8 +104,6 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     ok = np.ones(N, bool)
     starts, U0 = np.zeros(N), np.zeros((N, nn))
     X, V = np.zeros((N, n)), np.zeros((N, n))
-    from ._family import _start_state
-
     defaults = {k: float(v) for k, v in model.parameters(fixed).items()}
     first_error = None
     for i in range(N):
