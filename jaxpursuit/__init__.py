@@ -28,11 +28,13 @@ from ._cache import _enable_default, compilation_cache  # noqa: E402
 
 _enable_default()  # compiled programs persist on disk (JAXPURSUIT_CACHE=off to opt out)
 
+from ._status import StatusError  # noqa: E402
 from ._version import __version__  # noqa: E402
 from .branch import (  # noqa: E402
     EVENT_KINDS,
     STATUS,
     Branch,
+    BranchStatus,
     ContinuationProblem,
     Events,
     Level,
@@ -80,7 +82,9 @@ __all__ = [
     "Branch",
     "Events",
     "Level",
+    "BranchStatus",
     "STATUS",
+    "StatusError",
     "EVENT_KINDS",
     "status_message",
     "find_equilibrium",

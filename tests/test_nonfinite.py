@@ -1,5 +1,5 @@
 """A vector field that is not finite is reported as such: ``nonfinite`` on a branch, a
-``failed`` lane in an ensemble, never a ``start_failed`` or ``max steps`` that hides it."""
+``failed`` lane in an ensemble, never a ``start_failed`` or ``max_steps`` that hides it."""
 
 import jax.numpy as jnp
 import numpy as np

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.custom_batching import custom_vmap
 
+from .. import _status
 from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
 from ._engine import run_batch
@@ -35,11 +36,13 @@ from ._problem import (
 )
 from ._result import (
     EVENT_KINDS,
+    FAILURES,
     MAX_STEPS,
     NOT_RUN,
     START_FAILED,
     STATUS,
     Branch,
+    BranchStatus,
     Events,
     Settings,
     status_message,
@@ -56,7 +59,9 @@ __all__ = [
     "Level",
     "parse_level",
     "engagement_condition",
+    "BranchStatus",
     "STATUS",
+    "FAILURES",
     "MAX_STEPS",
     "START_FAILED",
     "EVENT_KINDS",
@@ -229,6 +234,7 @@ def continuation(
     levels=None,
     through_singular: bool = False,
     bounds=None,
+    throw: bool = False,
 ) -> Branch:
     """Continue a branch of equilibria in one parameter, from ``start`` towards ``stop``.
 
@@ -257,6 +263,10 @@ def continuation(
         bounds: ``(lo, hi)``: the branch ends where the parameter leaves this interval
             instead of ``[min(start, stop), max(start, stop)]`` (``stop`` then only sets
             the initial direction); a curve that turns back may use the whole interval.
+        throw: raise :class:`jaxpursuit.StatusError` (under ``jit``: an equinox runtime
+            error) where a direction ended in one of :data:`FAILURES` (``max_steps``,
+            ``step_collapse``, ``nonfinite``, ``start_failed``), instead of returning the
+            branch with that status.
 
     Returns:
         a :class:`Branch` with fixed-size buffers, ``count`` valid points, a status, the
@@ -266,15 +276,26 @@ def continuation(
     problem, settings, both = _setup(problem, param, levels, through_singular, settings,
                                      direction)
     if isinstance(start, dict):
-        return _switched(problem, settings, start, stop, params, x0, direction, bounds)
+        return _checked(_switched(problem, settings, start, stop, params, x0, direction,
+                                  bounds), throw)
     given = _check_args(problem, start, stop, params, bounds)
     # the lane's set-up (start state, bounds) is compiled with the branch, as in
     # continuation_batch: no op-by-op work per call
     f64 = lambda z: jnp.asarray(z, jnp.float64)  # noqa: E731
     x0 = None if x0 is None else problem.model.state_vector(x0)
     bounds = None if bounds is None else tuple(f64(b) for b in bounds)
-    return _run(problem, settings, f64(start), f64(stop), {k: f64(v) for k, v in given.items()},
-                x0, direction, bounds, both)
+    return _checked(_run(problem, settings, f64(start), f64(stop),
+                         {k: f64(v) for k, v in given.items()}, x0, direction, bounds, both),
+                    throw)
+
+
+def _checked(b: Branch, throw: bool, what: str = "the branch") -> Branch:
+    """``b``, or :class:`StatusError` where ``throw`` and a direction of it failed."""
+    if not throw:
+        return b
+    b = _status.check(BranchStatus, b.status, FAILURES, what, True, token=b)
+    return _status.check(BranchStatus, b.status_backward, FAILURES, what + " (backward half)",
+                         True, token=b)
 
 
 def _switched(problem, settings, event, stop, params, x0, direction, bounds):
@@ -318,6 +339,7 @@ def continuation_batch(
     levels=None,
     through_singular: bool = False,
     bounds=None,
+    throw: bool = False,
 ) -> Branch:
     """A batch of branches: :func:`continuation` over a leading lane axis.
 
@@ -335,6 +357,9 @@ def continuation_batch(
         x0: start guesses, an array of shape ``(B, model.n)`` or ``(model.n,)`` (default:
             the model's closed form or guess per lane).
         bounds: ``(lo, hi)``, each of shape ``(B,)`` or a scalar.
+        throw: raise :class:`jaxpursuit.StatusError`, naming the first failing lane, where
+            any lane ended in one of :data:`FAILURES`; by default every lane keeps its
+            status and the others finish.
 
     Returns:
         a :class:`Branch` whose arrays have the leading lane axis ``B``.
@@ -359,7 +384,8 @@ def continuation_batch(
             raise ModelError(f"settings fields must be scalars or have the lane axis ({B},); "
                              f"got shape {jnp.shape(z)}")
     axes = tuple(sorted((k, 0 if k in shapes else None) for k in lanes))
-    return _run_lanes(problem, settings, lanes, axes, direction, both)
+    return _checked(_run_lanes(problem, settings, lanes, axes, direction, both), throw,
+                    "a branch of the batch")
 
 
 @filter_jit

@@ -7,9 +7,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _status, _tables
 from ..stability import TYPES
 
-__all__ = ["Settings", "STATUS", "status_message", "EVENT_KINDS", "Branch", "Events"]
+__all__ = ["Settings", "BranchStatus", "STATUS", "FAILURES", "status_message", "EVENT_KINDS",
+           "Branch", "Events"]
 
 
 def _f64(x):
@@ -91,33 +93,30 @@ class Settings(eqx.Module):
             raise ValueError(f"setting max_events = {self.max_events} must be at least 1")
 
 
-#: Branch statuses, by integer code.
-STATUS = (
-    "not_run",
-    "reached_end",
-    "max_steps",
-    "step_collapse",
-    "boundary",
-    "nonfinite",
-    "closed_loop",
-    "start_failed",
-)
+class BranchStatus(eqx.Enumeration):
+    """How a branch (or one direction of it) ended. :attr:`Branch.status` holds the code."""
+
+    not_run = "this direction was not run"
+    reached_end = "reached the end value of the continuation parameter"
+    max_steps = "used all max_steps points (raise max_steps)"
+    step_collapse = ("the step size fell below ds_min: Newton did not converge (a sharp turn, "
+                     "or the branch ends)")
+    boundary = ("reached the singular boundary of the model's domain (its domain function, "
+                "e.g. r, went to 0; for pure pursuit that is engagement)")
+    nonfinite = "the vector field or its Jacobian became non-finite"
+    closed_loop = "the branch returned to its start point (a closed curve)"
+    start_failed = ("the start point is not an equilibrium: Newton did not converge from the "
+                    "guess (give another start state, or check that an equilibrium exists at "
+                    "this parameter)")
+
+
+#: Branch status names, by integer code (``STATUS[code]``, ``STATUS.index(name)``).
+STATUS = _status.names(BranchStatus)
 NOT_RUN, REACHED_END, MAX_STEPS, STEP_COLLAPSE, BOUNDARY, NONFINITE, CLOSED_LOOP, START_FAILED = (
-    range(8)
+    _status.codes(BranchStatus, *STATUS)
 )
-_MESSAGES = (
-    "this direction was not run",
-    "reached the end value of the continuation parameter",
-    "used all max_steps points (raise max_steps)",
-    "the step size fell below ds_min: Newton did not converge (a sharp turn, or the "
-    "branch ends)",
-    "reached the singular boundary of the model's domain (its domain function, e.g. r, "
-    "went to 0; for pure pursuit that is engagement)",
-    "the vector field or its Jacobian became non-finite",
-    "the branch returned to its start point (a closed curve)",
-    "the start point is not an equilibrium: Newton did not converge from the guess "
-    "(give another start state, or check that an equilibrium exists at this parameter)",
-)
+#: The statuses that ``throw=True`` raises on: the branch did not end where it should have.
+FAILURES = (MAX_STEPS, STEP_COLLAPSE, NONFINITE, START_FAILED)
 
 
 def status_message(code: int) -> str:
@@ -131,7 +130,7 @@ def status_message(code: int) -> str:
         ``"name: explanation"``, e.g. ``"max_steps: used all max_steps points (raise
         max_steps)"``.
     """
-    return f"{STATUS[int(code)]}: {_MESSAGES[int(code)]}"
+    return _status.message(BranchStatus, code)
 
 
 #: Event kinds, by integer code (0 = empty slot).
@@ -257,3 +256,40 @@ class Branch(eqx.Module):
 
     def events_of(self, kind: str) -> list[dict]:
         return [e for e in self.event_list() if e["kind"] == kind]
+
+    def to_csv(self, path) -> None:
+        """Write :meth:`rows` as CSV (one line per point, floats at full precision)."""
+        _tables.write_csv(path, self.rows())
+
+    def to_xarray(self):
+        """The branch as an ``xarray.Dataset``.
+
+        Over ``point``: the parameter (a coordinate), each state, ``eigenvalues``
+        (``point, eig``; complex), ``n_unstable`` and ``type`` (the name). Over ``event``:
+        ``event_kind``, ``event_param``, ``event_state`` (``event, state``),
+        ``event_converged``. ``attrs``: ``param``, ``status``, ``status_backward`` (names)
+        and ``message``.
+        """
+        if np.ndim(self.count) != 0:
+            raise ValueError("to_xarray() is for a single branch; index a batched Branch "
+                             "first")
+        X = self._np(self.x)
+        ev = self.event_list()
+        n, ns = len(ev), len(self.states)
+        variables = {s: (("point",), X[:, j]) for j, s in enumerate(self.states)}
+        variables.update(
+            eigenvalues=(("point", "eig"), self._np(self.eigvals)),
+            n_unstable=(("point",), self._np(self.n_unstable)),
+            type=(("point",), np.array([TYPES[int(t)] for t in self._np(self.type)], str)),
+            event_kind=(("event",), np.array([e["kind"] for e in ev], str)),
+            event_param=(("event",), np.array([e["param"] for e in ev], float)),
+            event_state=(("event", "state"), np.array(
+                [[e["state"][s] for s in self.states] for e in ev], float).reshape(n, ns)),
+            event_converged=(("event",), np.array([e["converged"] for e in ev], bool)),
+        )
+        return _tables.dataset(
+            variables, coords={self.param_name: ("point", self._np(self.param)),
+                               "state": list(self.states)},
+            attrs={"param": self.param_name, "status": STATUS[int(self.status)],
+                   "status_backward": STATUS[int(self.status_backward)],
+                   "message": self.message})

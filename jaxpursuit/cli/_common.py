@@ -7,11 +7,12 @@ it imports nothing of theirs.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
 import sys
+
+from .._tables import write_csv
 
 __all__ = [
     "ParseError",
@@ -180,14 +181,3 @@ def write_json(path, obj) -> None:
     with open(path, "w") as fh:
         json.dump(_clean(obj), fh, indent=2, allow_nan=False)
         fh.write("\n")
-
-
-def write_csv(path, rows: list[dict]) -> None:
-    """One row per dict (the first dict's keys are the columns), floats at full precision."""
-    with open(path, "w", newline="") as fh:
-        if not rows:
-            return
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})

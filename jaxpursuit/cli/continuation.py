@@ -15,7 +15,6 @@ from ._common import (
     parse_pairs,
     parse_sets,
     say,
-    write_csv,
     write_json,
 )
 
@@ -169,7 +168,7 @@ def cmd_continue(args) -> int:
               f"{'' if e['converged'] else '  [not converged]'}")
     wrote = []
     if args.out:
-        write_csv(args.out, branch.rows())
+        branch.to_csv(args.out)
         wrote.append(args.out)
     if args.events:
         write_json(args.events, events)

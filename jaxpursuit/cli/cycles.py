@@ -24,16 +24,7 @@ __all__ = ["register", "cycle_rows"]
 def cycle_rows(families) -> list[dict]:
     """One CSV row per cycle of each family: family number, parameter, period, min/max of
     every state, stability, the trivial multiplier's error and every multiplier."""
-    rows = []
-    for f, cb in enumerate(families, start=1):
-        for i, r in enumerate(cb.rows()):
-            row = {"family": f, **{k: v for k, v in r.items() if k != "multipliers_abs"}}
-            for j, z in enumerate(cb.multipliers[i]):
-                row[f"mult{j}_abs"] = float(abs(z))
-                row[f"mult{j}_re"] = float(z.real)
-                row[f"mult{j}_im"] = float(z.imag)
-            rows.append(row)
-    return rows
+    return [{"family": f, **r} for f, cb in enumerate(families, start=1) for r in cb.rows()]
 
 
 def _summary(cb, param: str, name: str) -> None:

@@ -140,7 +140,7 @@ def cmd_simulate(args) -> int:
     write_csv(args.out, rows)
     tn = h.time
     start = ", ".join(f"{s}={float(v):.6g}" for s, v in x0.items())
-    print(f"{h.status_name}: {status_message(h.status)}")
+    print(status_message(h.status))
     print(f"  from {start} at {tn}={args.t0:g}; {h.num_steps} solver steps")
     if h.status_name == "captured":
         print(f"  capture time {tn} = {h.event_t:.10g}")

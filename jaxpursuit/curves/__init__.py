@@ -15,7 +15,6 @@ augmented system ``[f; g]`` (see :mod:`jaxpursuit.curves._augmented`).
 
 from ._conditions import EventSpec, lyapunov1
 from ._curve import (
-    Curve,
     CurveError,
     curve_problem,
     curve_settings,
@@ -26,6 +25,7 @@ from ._curve import (
     parse_event,
 )
 from ._gradients import event_location, sensitivity
+from ._result import Curve
 
 __all__ = [
     "Curve",

@@ -2,33 +2,33 @@
 
 from __future__ import annotations
 
-import csv
 import functools
 import math
-from dataclasses import dataclass, field
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _status
 from .._compile import jit
 from ..branch import (
     EVENT_KINDS,
-    STATUS,
+    FAILURES,
+    BranchStatus,
     ContinuationProblem,
     Settings,
     continuation,
     engagement_condition,
     parse_level,
-    status_message,
 )
 from ..linalg import cofactor_kernel
 from ..models import get_model
 from ._augmented import LIMIT, augmented_model, coord_name, is_log
 from ._conditions import EventSpec, branch_functions, lyapunov1, omega2
 from ._conditions import field as event_field
+from ._result import Curve
 
-__all__ = ["Curve", "CurveError", "locate_event", "event_curve", "limit_curve", "curve_problem",
+__all__ = ["CurveError", "locate_event", "event_curve", "limit_curve", "curve_problem",
            "parse_event", "default_range"]
 
 #: the detectors a curve runs: its own turning points (and cusps), branch points, and the
@@ -117,67 +117,6 @@ def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), leve
     levs = tests + tuple(parse_level(aug, s) for s in levels)
     prob = ContinuationProblem(aug, coord_name(cont, cont in logs), levs, detect=CURVE_DETECTORS)
     return prob, aug
-
-
-@dataclass
-class Curve:
-    """A curve of an event in two parameters (host-side arrays, valid points only).
-
-    Fields: ``params`` (the two parameter names of the plane), ``values`` (name -> array
-    over the curve's points: both parameters, every state, every free parameter),
-    ``event`` (what is continued), ``held`` (parameters fixed along it), ``status``
-    (of the two halves, from the start towards the lower and the upper end of the range),
-    ``events`` (dicts: ``kind``, the parameter values, the state, ``converged``),
-    ``limit`` (for an engagement boundary: ``thrust`` or the constraint that binds).
-    """
-
-    model: str
-    params: tuple
-    values: dict
-    event: str
-    held: dict
-    status: tuple
-    events: list = field(default_factory=list)
-    limit: str | None = None
-    extra_columns: dict = field(default_factory=dict)
-
-    @property
-    def n_points(self) -> int:
-        return len(next(iter(self.values.values())))
-
-    @property
-    def status_names(self) -> tuple[str, str]:
-        """The two halves' statuses by name (``STATUS[code]``), lower then upper."""
-        return tuple(STATUS[int(s)] for s in self.status)
-
-    @property
-    def message(self) -> str:
-        return "; ".join(f"{side}: {status_message(s)}" for side, s in zip(("lower", "upper"),
-                                                                           self.status))
-
-    def to_csv(self, path) -> None:
-        """One row per point: the columns of ``values`` (then ``extra_columns``)."""
-        cols = {**self.values, **self.extra_columns}
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(list(cols))
-            for i in range(self.n_points):
-                w.writerow([repr(float(cols[k][i])) for k in cols])
-
-    def summary(self) -> str:
-        p1, p2 = self.params
-        v1, v2 = self.values[p1], self.values[p2]
-        lines = [f"{self.model}: {self.event} in ({p1}, {p2})"
-                 + (f", {', '.join(f'{k}={v:g}' for k, v in self.held.items())} held"
-                    if self.held else "")
-                 + (f"; limit: {self.limit}" if self.limit else ""),
-                 f"  {self.n_points} points, {p1} in [{v1.min():.6g}, {v1.max():.6g}], "
-                 f"{p2} in [{v2.min():.6g}, {v2.max():.6g}]; {self.message}"]
-        for e in self.events:
-            where = ", ".join(f"{k}={e[k]:.10g}" for k in self.params)
-            lines.append(f"  {e['kind']:<17} at {where}" + ("" if e["converged"]
-                                                             else " (not converged)"))
-        return "\n".join(lines)
 
 
 def _tangent_null(fn, u):
@@ -365,7 +304,7 @@ def _extra_columns(model, spec, values, fixed, frees, cont):
 
 
 def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=None,
-                hold=None, range=None, settings=None, levels=(), x0=None):
+                hold=None, range=None, settings=None, levels=(), x0=None, throw=False):
     """Continue an event of a branch in two parameters.
 
     The event is first located on the branch in ``branch`` (from ``start`` to ``stop``)
@@ -393,6 +332,9 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
             :func:`curve_settings`); positive parameters are continued in ``log``.
         levels: extra level expressions on the curve's states and parameters.
         x0: a guess of the state at the start of the branch (default: the model's).
+        throw: raise :class:`jaxpursuit.StatusError` where a half of the curve ended in
+            one of the engine's failures (:data:`jaxpursuit.branch.FAILURES`), instead of
+            returning the curve with that status.
 
     Returns:
         a :class:`Curve`.
@@ -449,12 +391,16 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
                  if is_log(model.params[p1]) else abs(e[p1] - fixed_all[p1]))
         x = np.array([e0["state"][s] for s in model.states])
         limit = e0["kind"] if e0["kind"] in model.constraints else "thrust"
-        return limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
-                            {p1: e0[p1], branch: e0[branch]}, fixed, fixed_all[p2], lo, hi,
-                            settings, tuple(levels))
-    prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, tuple(levels), x, free_vals,
-                                        fixed, fixed_all[p2], lo, hi, settings)
-    return _make_curve(model, spec, prob, aug, B, logs, frees, (p1, p2), fixed, held, limit)
+        cur = limit_curve(model, spec, limit, (p1, p2), branch, hold, x,
+                          {p1: e0[p1], branch: e0[branch]}, fixed, fixed_all[p2], lo, hi,
+                          settings, tuple(levels))
+    if branch == p1:
+        prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, tuple(levels), x,
+                                            free_vals, fixed, fixed_all[p2], lo, hi, settings)
+        cur = _make_curve(model, spec, prob, aug, B, logs, frees, (p1, p2), fixed, held, limit)
+    _status.check(BranchStatus, np.asarray(cur.status), FAILURES,
+                  "a half of the curve (0: lower, 1: upper)", throw)
+    return cur
 
 
 def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, limit):

@@ -15,11 +15,11 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   or the implicit Kvaerno5 for stiff cycles).
 """
 
-from ._family import CycleBranch, continue_cycles, describe
+from ._family import CycleBranch, CycleStatus, continue_cycles, describe
 from ._flow import flow
 from ._shooting import floquet, monodromy, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "CycleGuess", "CycleBranch", "sweep_cycles"]
+           "floquet", "flow", "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles"]

@@ -13,9 +13,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _status, _tables
 from .._compile import jit
 from ..branch import (
+    FAILURES,
     STATUS,
+    BranchStatus,
     ContinuationProblem,
     Level,
     Settings,
@@ -35,7 +38,16 @@ from ._shooting import (
 )
 from ._start import CycleGuess
 
-__all__ = ["CycleBranch", "continue_cycles", "describe"]
+__all__ = ["CycleStatus", "CycleBranch", "continue_cycles", "describe"]
+
+
+class CycleStatus(BranchStatus):
+    """How a family of cycles ended: a branch status of the shooting model's branch, or
+    ``period_unbounded``."""
+
+    period_unbounded = ("the period reached max_period: the family approaches a homoclinic "
+                        "orbit or a saddle-node on the cycle, where the period grows "
+                        "without bound")
 
 
 @dataclass
@@ -71,9 +83,15 @@ class CycleBranch:
     neimark_sackers: list = field(default_factory=list)
     status: str = ""
 
+    @property
+    def message(self) -> str:
+        """``"status: what it means"`` (:class:`CycleStatus`)."""
+        return _status.message(CycleStatus, _status.code(CycleStatus, self.status))
+
     def rows(self) -> list[dict]:
-        """One dict per cycle: parameter, period, min/max of each state, stability and the
-        multipliers' moduli."""
+        """One dict per cycle: parameter, period, min/max of each state, stability, the
+        trivial multiplier's error and every multiplier (``mult<j>_abs``, ``_re``,
+        ``_im``)."""
         states = self.model.base_model.states
         out = []
         for i in range(len(self.param)):
@@ -83,9 +101,39 @@ class CycleBranch:
                 r[f"{s}_max"] = float(self.state_max[i, j])
             r["stable"] = bool(self.stable[i])
             r["trivial_error"] = float(self.trivial_error[i])
-            r["multipliers_abs"] = [float(abs(z)) for z in self.multipliers[i]]
+            for j, z in enumerate(self.multipliers[i]):
+                r[f"mult{j}_abs"] = float(abs(z))
+                r[f"mult{j}_re"] = float(z.real)
+                r[f"mult{j}_im"] = float(z.imag)
             out.append(r)
         return out
+
+    def to_csv(self, path) -> None:
+        """Write :meth:`rows` as CSV."""
+        _tables.write_csv(path, self.rows())
+
+    def to_xarray(self):
+        """The family as an ``xarray.Dataset`` over ``point`` (the parameter a coordinate):
+        ``period``, ``x0``, ``state_min``, ``state_max`` (``point, state``),
+        ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``;
+        the fold, period-doubling and Neimark-Sacker parameter values over their own
+        dimensions; ``attrs``: ``param``, ``status``, ``message``."""
+        states = list(self.model.base_model.states)
+        ps = lambda evs: np.array([e["param"] for e in evs], float)  # noqa: E731
+        return _tables.dataset({
+            "period": (("point",), self.period),
+            "x0": (("point", "state"), self.x0),
+            "state_min": (("point", "state"), self.state_min),
+            "state_max": (("point", "state"), self.state_max),
+            "multipliers": (("point", "multiplier"), self.multipliers),
+            "trivial_error": (("point",), self.trivial_error),
+            "stable": (("point",), self.stable),
+            "fold": (("fold",), ps(self.folds)),
+            "period_doubling": (("period_doubling",), ps(self.period_doublings)),
+            "neimark_sacker": (("neimark_sacker",), ps(self.neimark_sackers)),
+        }, coords={self.branch.param_name: ("point", self.param), "state": states},
+            attrs={"param": self.branch.param_name, "status": self.status,
+                   "message": self.message})
 
 
 def _pd_level(sm: Model):
@@ -145,7 +193,7 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
                     steps: int = 200, segments: int = 1, method: str = "rk8", direction=1,
                     period_doubling: bool | None = None, levels=(), bounds=None,
                     neimark_sacker: bool | None = None,
-                    max_period: float | None = None) -> CycleBranch:
+                    max_period: float | None = None, throw: bool = False) -> CycleBranch:
     """Continue the family of cycles through ``guess`` in ``param`` towards ``stop``.
 
     The start ``(x0, T)`` is corrected by Newton at ``guess.value``; the section is fixed
@@ -183,22 +231,28 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         max_period: end the family where its period reaches this value (refined), with
             the status ``period_unbounded``: the approach to a homoclinic orbit or to a
             saddle-node on the cycle, where the period grows without bound.
+        throw: raise :class:`jaxpursuit.StatusError` where a family ended in one of the
+            engine's failures (:data:`jaxpursuit.branch.FAILURES`), instead of returning
+            it with that status.
 
     Returns:
-        a :class:`CycleBranch`.
+        a :class:`CycleBranch` (a list of them for a list of guesses).
     """
     model = get_model(model)
     check_method(method)
-    if isinstance(guess, (list, tuple)):
-        return _continue_batch(model, param, list(guess), stop, settings, steps, segments,
-                               method, direction, period_doubling, levels, bounds,
-                               neimark_sacker, max_period)
     if isinstance(guess, dict):
-        return _doubled(model, param, guess, stop, settings, direction, period_doubling,
-                        levels, bounds, neimark_sacker, max_period)
-    return _continue_batch(model, param, [guess], stop, settings, steps, segments, method,
-                           direction, period_doubling, levels, bounds, neimark_sacker,
-                           max_period)[0]
+        out = [_doubled(model, param, guess, stop, settings, direction, period_doubling,
+                        levels, bounds, neimark_sacker, max_period)]
+    else:
+        out = _continue_batch(model, param, list(guess) if isinstance(guess, (list, tuple))
+                              else [guess], stop, settings, steps, segments, method,
+                              direction, period_doubling, levels, bounds, neimark_sacker,
+                              max_period)
+    codes = np.asarray([_status.code(CycleStatus, c.status) for c in out])
+    what = "the family of cycles" if len(out) == 1 else "a family of the batch"
+    _status.check(CycleStatus, codes if isinstance(guess, (list, tuple)) else codes[0],
+                  FAILURES, what, throw)
+    return out if isinstance(guess, (list, tuple)) else out[0]
 
 
 def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:

@@ -22,7 +22,15 @@ Figures: :mod:`jaxpursuit.plot.portrait` and :mod:`jaxpursuit.plot.history`. Com
 
 from ._capture_map import capture_time_map
 from ._ensemble import SOLVERS, Ensemble, default_lanes, default_workers, ensemble, get_solver
-from ._events import STATUS, Condition, condition, status_message, status_name
+from ._events import (
+    FAILURES,
+    STATUS,
+    Condition,
+    TrajectoryStatus,
+    condition,
+    status_message,
+    status_name,
+)
 from ._history import History, default_t1, inertial_frame, simulate
 from ._initial import axis_values, centre_state, grid_states, product_grid, random_states
 from ._portrait import PortraitData, default_window, equilibria, portrait_data
@@ -35,7 +43,9 @@ __all__ = [
     "get_solver",
     "default_workers",
     "default_lanes",
+    "TrajectoryStatus",
     "STATUS",
+    "FAILURES",
     "Condition",
     "condition",
     "status_name",

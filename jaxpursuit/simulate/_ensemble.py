@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .. import _status, _tables
 from .._compile import filter_jit
 from .._progress import Progress
 from ..models import Model, ModelError, get_model
@@ -23,9 +24,11 @@ from ._events import (
     CAPTURED,
     EVENT,
     FAILED,
+    FAILURES,
     LEFT_DOMAIN,
     STATUS,
     EventSpec,
+    TrajectoryStatus,
     bounds_spec,
     condition,
     make_spec,
@@ -104,7 +107,7 @@ class Ensemble(eqx.Module):
         x_final: the state there, ``(N, n)``; periodic states (``phi``) wrapped into
             ``(-P/2, P/2]`` of their period (``ys`` stays continuous in time).
         status: per-lane status code, ``(N,)``; names in :data:`STATUS`
-            (``finished, captured, left domain, event, max steps, failed``).
+            (``finished, captured, left_domain, event, max_steps, failed``).
         event_t, event_x: time and state of the terminating event (periodic states
             wrapped as in ``x_final``); NaN where none.
         event_index: which user :class:`Condition` stopped the lane (``-1``: none).
@@ -146,6 +149,30 @@ class Ensemble(eqx.Module):
         """How many lanes ended with each status (only the statuses that occur)."""
         codes, n = np.unique(np.asarray(self.status), return_counts=True)
         return {STATUS[int(c)]: int(k) for c, k in zip(codes, n)}
+
+    def to_xarray(self):
+        """The ensemble as an ``xarray.Dataset`` over ``lane`` (and the save times, named
+        after the model's time): each state at the save times, ``<state>_final``,
+        ``<state>_0`` (initial), ``t_final``, ``status`` (code; ``status_name`` the
+        name), ``event_t``, ``event_index``, ``num_steps`` and the batched parameters
+        (``attrs``: the scalar ones, ``model`` and the status vocabulary)."""
+        ys, xf, x0 = (np.asarray(a) for a in (self.ys, self.x_final, self.x0))
+        v = {s: (("lane", self.time), ys[:, :, j]) for j, s in enumerate(self.states)}
+        v.update({f"{s}_final": (("lane",), xf[:, j]) for j, s in enumerate(self.states)})
+        v.update({f"{s}_0": (("lane",), x0[:, j]) for j, s in enumerate(self.states)})
+        v.update(t_final=(("lane",), self.t_final), status=(("lane",), self.status),
+                 status_name=(("lane",), np.array(self.status_names, str)),
+                 event_t=(("lane",), self.event_t), event_index=(("lane",), self.event_index),
+                 num_steps=(("lane",), self.num_steps))
+        attrs = {"model": self.model_name,
+                 "status_names": ", ".join(f"{i}: {s}" for i, s in enumerate(STATUS))}
+        for k, a in self.params.items():
+            if np.ndim(a) == 1:
+                v[k] = (("lane",), a)
+            else:
+                attrs[k] = float(a)
+        return _tables.dataset(v, coords={self.time: self.ts, "lane": np.arange(len(self))},
+                               attrs=attrs)
 
     def state(self, name: str) -> Array:
         """The saved values of one state by name, shape ``(N, S)``."""
@@ -305,6 +332,7 @@ def ensemble(
     root_tol: float = 1e-12,
     lanes: int | None = None,
     progress: bool = False,
+    throw: bool = False,
 ) -> Ensemble:
     """Integrate a model from a batch of initial conditions (and parameter values) at once.
 
@@ -330,8 +358,8 @@ def ensemble(
             the final state.
         r_capture: stop a lane with status ``captured`` where the model's domain function
             (``r`` or ``R``) falls to ``r_capture`` (``>= 0``). Without it, leaving the
-            domain (``domain <= 0``) stops the lane with status ``left domain``.
-        bounds: ``{state: (lo, hi)}``; leaving the box stops the lane (``left domain``).
+            domain (``domain <= 0``) stops the lane with status ``left_domain``.
+        bounds: ``{state: (lo, hi)}``; leaving the box stops the lane (``left_domain``).
         conditions: user events: :class:`Condition` objects, ``"EXPR=VALUE"`` texts or
             callables ``fn(t, x, p)``; the first crossing stops the lane (``event``, with
             ``event_index`` telling which).
@@ -339,7 +367,7 @@ def ensemble(
         solver: a diffrax solver or its name (default Tsit5; ``"dopri8"`` for tight
             tolerances; ``"kvaerno5"`` for stiff problems, such as long runs near
             engagement).
-        max_steps: the most steps per lane (status ``max steps`` beyond).
+        max_steps: the most steps per lane (status ``max_steps`` beyond).
         chunk_size: solve at most this many lanes per call (the last chunk is padded so one
             compiled kernel serves all chunks); default: all at once, or ``N / workers``.
         workers: solve this many chunks at once in threads (one core each); default: the
@@ -350,6 +378,9 @@ def ensemble(
             :func:`default_lanes`: a few hundred on a CPU, thousands on an accelerator).
         progress: report the finished trajectories on stderr after each chunk (a bar on a
             terminal; rates measured after the first chunk, which includes compilation).
+        throw: raise :class:`jaxpursuit.StatusError`, naming the first failing lane, where
+            a lane ended with ``max_steps`` or ``failed`` (:data:`FAILURES`); by default
+            each lane keeps its status.
 
     Returns:
         an :class:`Ensemble` with save-time states, final states, per-lane status, event
@@ -464,7 +495,8 @@ def ensemble(
         ys=out["ys"] if save else jnp.zeros((N, 0, model.n)),
         t_final=out["t_final"],
         x_final=model.wrap(out["x_final"]),
-        status=out["status"],
+        status=_status.check(TrajectoryStatus, out["status"], FAILURES,
+                             "a trajectory of the ensemble", throw),
         event_t=out["event_t"],
         event_x=model.wrap(out["event_x"]),
         event_index=out["event_index"],

@@ -6,7 +6,7 @@ dense interpolant. A boolean condition would step straight over ``r = 0`` (the s
 of pure pursuit), a real-valued one cannot.
 
 - capture: ``domain(x, p) - r_capture`` (``r`` or ``R`` below the capture radius);
-- left domain: ``domain(x, p)`` (the model's own boundary) and, for state bounds
+- left_domain: ``domain(x, p)`` (the model's own boundary) and, for state bounds
   ``lo <= x_i <= hi``, the conditions ``x_i - lo`` and ``hi - x_i``;
 - user conditions: :class:`Condition` objects, any ``fn(t, x, p)``.
 """
@@ -19,10 +19,13 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _status
 from ..models import Model, ModelError, get_model
 
 __all__ = [
+    "TrajectoryStatus",
     "STATUS",
+    "FAILURES",
     "FINISHED",
     "CAPTURED",
     "LEFT_DOMAIN",
@@ -34,43 +37,48 @@ __all__ = [
     "condition",
 ]
 
-#: Per-lane status, by integer code.
-STATUS = ("finished", "captured", "left domain", "event", "max steps", "failed")
-FINISHED, CAPTURED, LEFT_DOMAIN, EVENT, MAX_STEPS, FAILED = range(6)
+class TrajectoryStatus(eqx.Enumeration):
+    """How a trajectory (a lane of an ensemble) ended; results hold the code."""
 
-_MESSAGES = {
-    FINISHED: "reached the end time",
-    CAPTURED: "the distance fell to the capture radius",
-    LEFT_DOMAIN: "left the domain (the model's boundary or the given state bounds)",
-    EVENT: "a user condition crossed zero",
-    MAX_STEPS: "the maximum number of solver steps was reached",
-    FAILED: "the solver failed (non-finite state, step size or event root find)",
-}
+    finished = "reached the end time"
+    captured = "the distance fell to the capture radius"
+    left_domain = "left the domain (the model's boundary or the given state bounds)"
+    event = "a user condition crossed zero"
+    max_steps = "the maximum number of solver steps was reached (raise max_steps)"
+    failed = "the solver failed (non-finite state, step size or event root find)"
+
+
+#: Per-lane status names, by integer code (``STATUS[code]``).
+STATUS = _status.names(TrajectoryStatus)
+FINISHED, CAPTURED, LEFT_DOMAIN, EVENT, MAX_STEPS, FAILED = _status.codes(TrajectoryStatus,
+                                                                          *STATUS)
+#: The statuses that ``throw=True`` raises on.
+FAILURES = (MAX_STEPS, FAILED)
 
 
 def status_name(code: int) -> str:
-    """The readable name of a status code (``0 -> "finished"``).
+    """The name of a status code (``0 -> "finished"``).
 
     Arguments:
         code: an ensemble lane's status, an integer index into :data:`STATUS` (0 .. 5).
 
     Returns:
-        the name: ``"finished"``, ``"captured"``, ``"left domain"``, ``"event"``,
-        ``"max steps"`` or ``"failed"``.
+        the name: ``"finished"``, ``"captured"``, ``"left_domain"``, ``"event"``,
+        ``"max_steps"`` or ``"failed"``.
     """
     return STATUS[int(code)]
 
 
 def status_message(code: int) -> str:
-    """A sentence explaining a status code.
+    """What a status code means, as one line.
 
     Arguments:
         code: an ensemble lane's status, an integer index into :data:`STATUS` (0 .. 5).
 
     Returns:
-        what the status means (e.g. ``"reached the end time"`` for ``0``).
+        ``"name: explanation"`` (e.g. ``"finished: reached the end time"`` for ``0``).
     """
-    return _MESSAGES[int(code)]
+    return _status.message(TrajectoryStatus, code)
 
 
 class Condition(eqx.Module):

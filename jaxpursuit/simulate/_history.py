@@ -10,10 +10,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _status, _tables
 from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
 from ._ensemble import ensemble
-from ._events import STATUS, status_message
+from ._events import FAILURES, STATUS, TrajectoryStatus, status_message
 from ._schedule import Schedule, apply_schedules
 
 __all__ = ["History", "simulate", "inertial_frame", "default_t1"]
@@ -88,6 +89,23 @@ class History(eqx.Module):
         cols = self.columns()
         return [{k: float(v[i]) for k, v in cols.items()} for i in range(len(self.t))]
 
+    def to_csv(self, path) -> None:
+        """Write :meth:`rows` as CSV."""
+        _tables.write_csv(path, self.rows())
+
+    def to_xarray(self):
+        """The history as an ``xarray.Dataset`` over time (the model's time name): every
+        column of :meth:`columns`; ``attrs``: ``model``, ``status``, ``message``,
+        ``t_final``, ``event_t``, ``num_steps`` and the scalar parameters."""
+        cols = self.columns()
+        t = cols.pop(self.time)
+        attrs = {"model": self.model_name, "status": self.status_name,
+                 "message": self.message, "t_final": float(self.t_final),
+                 "event_t": float(self.event_t), "num_steps": int(self.num_steps)}
+        attrs.update({k: float(v) for k, v in self.params.items() if np.ndim(v) == 0})
+        return _tables.dataset({k: ((self.time,), v) for k, v in cols.items()},
+                               coords={self.time: t}, attrs=attrs)
+
     def value_at(self, name: str, t: float) -> float:
         """A column linearly interpolated at time ``t`` (for quick looks; use dense
         ``save_ts`` or :func:`ensemble` at the exact time for accurate values)."""
@@ -122,6 +140,7 @@ def simulate(
     atol: float = 1e-10,
     solver=None,
     max_steps: int = 65536,
+    throw: bool = False,
 ) -> History:
     """The time history of one trajectory (e.g. the paper's throttle-step engagements).
 
@@ -137,6 +156,8 @@ def simulate(
         n_save: number of equally spaced save times in ``[t0, t1]`` (ignored with save_ts).
         save_ts: explicit save times.
         rtol, atol, solver, max_steps: integration settings (see :func:`ensemble`).
+        throw: raise :class:`jaxpursuit.StatusError` where the trajectory ended with
+            ``max_steps`` or ``failed``, instead of returning it with that status.
 
     Returns:
         a :class:`History`: the saved points up to the stop time, the stop point appended,
@@ -158,6 +179,7 @@ def simulate(
     if len(e) != 1:
         raise ModelError(f"simulate integrates one trajectory; got a batch of {len(e)}: give "
                          "one initial state and scalar parameters, or use ensemble() for a batch")
+    _status.check(TrajectoryStatus, e.status[0], FAILURES, "the trajectory", throw)
     ts = np.asarray(e.ts)
     ys = np.asarray(e.ys[0])
     tf, xf = float(e.t_final[0]), np.asarray(e.x_final[0])

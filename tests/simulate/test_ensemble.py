@@ -107,9 +107,9 @@ def test_status_codes_names_and_step_counts():
     up = sim.condition("paper2d", "r=1.5", direction=True)
     e = sim.ensemble("paper2d", x0, params={"k": k}, t1=20.0, r_capture=1e-3,
                      bounds={"r": (None, 2.0)}, conditions=[up], save_ts=np.linspace(0, 20, 5))
-    assert e.status_names == ["finished", "captured", "left domain", "event", "left domain",
+    assert e.status_names == ["finished", "captured", "left_domain", "event", "left_domain",
                               "captured"]
-    assert e.counts() == {"finished": 1, "captured": 2, "left domain": 2, "event": 1}
+    assert e.counts() == {"finished": 1, "captured": 2, "left_domain": 2, "event": 1}
     assert list(np.asarray(e.event_index)) == [-1, -1, -1, 0, -1, -1]
     assert e.condition_names == ("r=1.5",)
     assert np.isnan(float(e.event_t[0])) and float(e.t_final[0]) == 20.0
@@ -120,10 +120,10 @@ def test_status_codes_names_and_step_counts():
     assert np.all(steps[:4] > 0) and np.all(steps[4:] < 40)  # frozen lanes cost little
     np.testing.assert_array_equal(steps, np.asarray(e.num_accepted + e.num_rejected))
     assert 0 < e.lane_efficiency() <= 1
-    assert sim.status_name(4) == "max steps"
+    assert sim.status_name(4) == "max_steps"
     # too few steps -> max steps
     short = sim.ensemble("paper2d", x0[:1], params={"k": 0.5}, t1=20.0, max_steps=3)
-    assert short.status_names == ["max steps"]
+    assert short.status_names == ["max_steps"]
 
 
 def test_chunked_in_threads_equals_unchunked(starts_2d, conv_2d):

@@ -52,7 +52,7 @@ def test_explicit_solver_exhausts_its_steps_where_kvaerno_finishes():
     assert {"kvaerno3", "kvaerno4", "kvaerno5"} <= set(sim.SOLVERS)
     e = sim.ensemble(PR, X0[:1], t1=10.0, params={"lam": -1e5}, solver="tsit5",
                      max_steps=4096, workers=1)
-    assert e.status_names == ["max steps"]
+    assert e.status_names == ["max_steps"]
 
 
 def test_fig10_to_3000_s_settles_on_the_equilibrium():
