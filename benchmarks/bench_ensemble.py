@@ -37,7 +37,6 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
 
-import jaxpursuit  # noqa: F401  (float64)
 from jaxpursuit import simulate as sim
 from jaxpursuit.models import constants, get_model
 

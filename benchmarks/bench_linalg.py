@@ -11,7 +11,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import jaxpursuit  # noqa: F401  (float64)
 from jaxpursuit.linalg import eigvals, solve_det
 
 from ._util import machine, median_time

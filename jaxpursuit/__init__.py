@@ -11,23 +11,20 @@ Public API:
 - ensembles and time simulation: the :mod:`jaxpursuit.simulate` module;
 - stability: :func:`classify`, :data:`TYPES`; small linear algebra in :mod:`jaxpursuit.linalg`;
 - :func:`compilation_cache`: where compiled programs are kept on disk (on by default).
+
+The package computes in float64. It does not switch JAX's 64-bit mode on when imported:
+switch JAX's 64-bit mode on first (``jax.config.update("jax_enable_x64", True)``, or
+``JAX_ENABLE_X64=1``); a computation started without it raises :class:`Float64Required`
+saying so. The command line switches it on itself.
 """
 
-import os as _os
-import sys as _sys
 import typing as _typing
 
-import jax
-
-if _os.environ.get("JAX_ENABLE_X64", "").strip().lower() in ("0", "false", "no", "off"):
-    print("jaxpursuit: computes in float64 and turns JAX's x64 mode on; "
-          "JAX_ENABLE_X64=0 is overridden", file=_sys.stderr)
-jax.config.update("jax_enable_x64", True)
-
-from ._cache import _enable_default, compilation_cache  # noqa: E402
+from ._cache import _enable_default, compilation_cache
 
 _enable_default()  # compiled programs persist on disk (JAXPURSUIT_CACHE=off to opt out)
 
+from ._compile import Float64Required  # noqa: E402
 from ._status import StatusError  # noqa: E402
 from ._version import __version__  # noqa: E402
 from .branch import (  # noqa: E402
@@ -85,6 +82,7 @@ __all__ = [
     "BranchStatus",
     "STATUS",
     "StatusError",
+    "Float64Required",
     "EVENT_KINDS",
     "status_message",
     "find_equilibrium",

@@ -21,6 +21,10 @@ counts, keep the default level.
 
 ``JAXPURSUIT_XLA_DEFAULTS=1`` (before ``import jaxpursuit``) compiles with XLA's own
 defaults instead.
+
+Every program checks, when called, that JAX's 64-bit mode is on (:func:`require_x64`): the
+package computes in float64 and does not switch the mode itself on import (a global
+setting of the user's JAX); the command line switches it on.
 """
 
 from __future__ import annotations
@@ -31,7 +35,21 @@ import os
 import equinox as eqx
 import jax
 
-__all__ = ["COMPILER_OPTIONS", "jit", "filter_jit"]
+__all__ = ["COMPILER_OPTIONS", "jit", "filter_jit", "Float64Required", "require_x64"]
+
+
+class Float64Required(RuntimeError):
+    """JAX's 64-bit mode is off, and the package computes in float64."""
+
+
+def require_x64() -> None:
+    """Raise :class:`Float64Required`, saying how to switch it on, unless JAX computes in
+    float64 (``jax_enable_x64``)."""
+    if not jax.config.read("jax_enable_x64"):
+        raise Float64Required(
+            "jaxpursuit computes in float64, and JAX's 64-bit mode is off: call "
+            "jax.config.update('jax_enable_x64', True) at the start of the script (before "
+            "any array is made), or set JAX_ENABLE_X64=1 in the environment")
 
 
 def _options() -> dict:
@@ -75,12 +93,11 @@ def _dispatch(make, fun, kwargs, small=False):
     if small and options:  # (JAXPURSUIT_XLA_DEFAULTS=1 turns both off)
         options.update(SMALL_OPTIONS)
     plain = make(fun, **kwargs)
-    if not options:
-        return plain
-    top = make(fun, compiler_options=options, **kwargs)
+    top = make(fun, compiler_options=options, **kwargs) if options else plain
 
     @functools.wraps(fun)
     def call(*args, **kw):
+        require_x64()
         return (top if _top_level(args, kw) else plain)(*args, **kw)
 
     call.lower = top.lower  # ahead-of-time lowering, with the options, as jax.jit's

@@ -10,10 +10,13 @@ within t1, e.g. below the engagement throttle eta_e = (a omega / V_max)^2).
 import argparse
 import pathlib
 
+import jax
 import numpy as np
 
 from jaxpursuit import simulate as sim
 from jaxpursuit.plot.history import capture_map_plot
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def main(argv=None):

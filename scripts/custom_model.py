@@ -14,12 +14,15 @@ import argparse
 import math
 import pathlib
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 import jaxpursuit as jp
 from jaxpursuit import simulate as sim
 from jaxpursuit.plot import bifurcation_diagram
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def f(x, p):

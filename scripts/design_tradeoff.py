@@ -13,10 +13,13 @@ theorem (jaxpursuit.curves.sensitivity) at a mid design.
 import argparse
 import pathlib
 
+import jax
 import numpy as np
 
 import jaxpursuit as jp
 from jaxpursuit.plot.maps import reachable_heatmap
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def main(argv=None):

@@ -9,8 +9,12 @@ import argparse
 import math
 import pathlib
 
+import jax
+
 import jaxpursuit as jp
 from jaxpursuit.plot import bifurcation_diagram
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def main(argv=None):

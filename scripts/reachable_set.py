@@ -22,12 +22,15 @@ PARAMETER_SETS, or ``params=`` of ``reachable_sets``) or the grid below.
 import argparse
 import pathlib
 
+import jax
 import numpy as np
 
 from jaxpursuit.models import aero
 from jaxpursuit.plot.aero import reachable_set_figure
 from jaxpursuit.reachable import limits
 from jaxpursuit.reachable.aircraft import reachable_sets
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 # docs/reference-values.md: eta_min at (1000 m, 0.1 rad/s), F18-SA
 ORACLE_F18_1000 = 0.68683838

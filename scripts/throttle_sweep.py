@@ -15,10 +15,13 @@ import pathlib
 import matplotlib
 
 matplotlib.use("Agg")
+import jax  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxpursuit as jp  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def main(argv=None):

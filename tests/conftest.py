@@ -20,6 +20,9 @@ if "JAXPURSUIT_CACHE" not in os.environ:
 # per process (the workers of pytest-xdist and the subprocesses the tests start inherit
 # it) keep the suite's peak memory that of what is alive, not of what was ever allocated.
 os.environ.setdefault("MALLOC_ARENA_MAX", "2")
+# the package computes in float64 and leaves JAX's 64-bit mode to its user: on here, and in
+# the subprocesses the tests start (scripts and workers switch it on themselves as well)
+os.environ["JAX_ENABLE_X64"] = "1"
 
 import gc  # noqa: E402
 
@@ -28,6 +31,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import jaxpursuit as jp  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
 
 SQ5 = math.sqrt(5.0)
 # docs/reference-values.md, 3-D model with Table 1

@@ -128,12 +128,29 @@ def test_sweep_where_no_point_can_start_says_why(tmp_path, capsys):
 
 
 def test_x64_is_required(tmp_path):
+    """Importing the package leaves JAX's settings alone; a computation without float64
+    stops with a message saying how to switch it on; the command line switches it on."""
+    import os
     import subprocess
     import sys
 
-    env = {**__import__("os").environ, "JAX_ENABLE_X64": "0"}
-    r = subprocess.run([sys.executable, "-c", "import jax, jaxpursuit; "
-                        "print(jax.numpy.zeros(1).dtype)"], env=env, capture_output=True,
-                       text=True, timeout=120)
-    assert r.stdout.strip() == "float64"
-    assert "JAX_ENABLE_X64=0 is overridden" in r.stderr
+    env = {**os.environ, "JAX_ENABLE_X64": "0"}
+    code = ("import jax, jaxpursuit as jp\n"
+            "print(jax.numpy.zeros(1).dtype)\n"
+            "try:\n"
+            "    jp.continuation('paper2d', 0.1, 0.9, param='k')\n"
+            "except jp.Float64Required as e:\n"
+            "    print(e)\n")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    out = r.stdout.splitlines()
+    assert out[0] == "float32", r.stderr
+    assert out[1].startswith("jaxpursuit computes in float64, and JAX's 64-bit mode is off: "
+                             "call jax.config.update('jax_enable_x64', True)")
+    r = subprocess.run([sys.executable, "-m", "jaxpursuit.cli", "-q", "continue", "--model",
+                        "paper2d", "--param", "k", "--from", "0.1", "--to", "0.9", "--out",
+                        str(tmp_path / "b.csv")], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    first = open(tmp_path / "b.csv").read().splitlines()[1].split(",")
+    assert float(first[1]) == pytest.approx(math.sqrt(1 - 0.1**2), rel=1e-14)  # float64

@@ -8,9 +8,12 @@ eta_min = rho S CD0 (1 + cM (a omega / a_sound)^2) (a omega)^2 / (2 Tm).
 
 import math
 
+import jax
 import jax.numpy as jnp
 
 import jaxpursuit as jp
+
+jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
 def f(x, p):

@@ -26,7 +26,7 @@ import numpy as np
 from .._compile import jit as _jit
 from .._progress import Progress
 from . import _distributed as _dist
-from ._distributed import IncompleteRun, init_from_env, is_main_process
+from ._distributed import IncompleteRun, initialize, is_main_process
 from ._store import (
     ChunkStore,
     CorruptChunk,
@@ -38,12 +38,8 @@ from ._store import (
 )
 
 __all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "GridError", "IncompleteRun",
-           "init_from_env", "is_main_process", "missing_chunks", "StoreError", "StoreLocked",
+           "initialize", "is_main_process", "missing_chunks", "StoreError", "StoreLocked",
            "CorruptChunk", "break_lock"]
-
-# join the cluster named by JAXPURSUIT_COORDINATOR/... (or JAXPURSUIT_DISTRIBUTED=auto) now,
-# before anything computes: a user's script then runs unchanged on several processes
-init_from_env()
 
 
 def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:

@@ -3,8 +3,8 @@
 Processes find each other with :func:`jax.distributed.initialize`; its coordination service
 (process 0) gives the key-value store, the atomic counter and the barriers used here.
 Computation never crosses a process: each process runs the single-process program on its
-local devices. Environment variables (read once, when :mod:`jaxpursuit.batch` is imported,
-which ``import jaxpursuit`` does before any computation):
+local devices. A process joins the cluster with :func:`initialize` (the first thing a
+script does; the command line calls it itself), which reads the environment:
 
 - ``JAXPURSUIT_COORDINATOR=HOST:PORT``, ``JAXPURSUIT_NUM_PROCESSES=N``,
   ``JAXPURSUIT_PROCESS_ID=I``: an explicit cluster (``jaxpursuit sweep --processes N`` sets
@@ -16,7 +16,11 @@ which ``import jaxpursuit`` does before any computation):
 - ``JAXPURSUIT_BARRIER_TIMEOUT`` (s, default 3600): how long a finished process waits for
   the others at the end of a run before it reports the missing chunks.
 
-A script that calls :func:`jax.distributed.initialize` itself needs none of these.
+A script that calls :func:`jax.distributed.initialize` itself needs none of these. The
+key-value store, counter and barriers of JAX's coordination service have no public name in
+JAX, so :func:`_client` takes the client from ``jax._src.distributed``: the package's one
+use of a private JAX module for a feature (the other, in :mod:`jaxpursuit._compile`, has a
+public fallback).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import os
 
 import jax
 
-__all__ = ["init_from_env", "process_count", "process_index", "is_main_process",
+__all__ = ["initialize", "process_count", "process_index", "is_main_process",
            "IncompleteRun"]
 
 ENV_COORD = "JAXPURSUIT_COORDINATOR"
@@ -50,36 +54,25 @@ class IncompleteRun(RuntimeError):
         self.missing = missing
 
 
-def _initialized() -> bool:
-    from jax._src import distributed
-
-    return distributed.global_state.client is not None
-
-
-def init_from_env() -> bool:
+def initialize() -> bool:
     """Join the cluster described by the environment, if any (idempotent).
 
     Reads ``JAXPURSUIT_COORDINATOR`` / ``JAXPURSUIT_NUM_PROCESSES`` /
     ``JAXPURSUIT_PROCESS_ID``, or ``JAXPURSUIT_DISTRIBUTED`` (see the module docstring), and
-    calls :func:`jax.distributed.initialize` accordingly.
+    calls :func:`jax.distributed.initialize` accordingly. Call it before any JAX
+    computation: a script run on several processes starts with it (without those variables
+    it does nothing, so the same script runs on one process unchanged).
 
     Returns:
         whether this process runs as one of several (``True`` also when the JAX
         distributed runtime was already initialized). Raises ``RuntimeError`` if the
         variables are set but JAX already computed something in this process.
     """
-    if _initialized():
+    if jax.distributed.is_initialized():
         return True
     coord, auto = os.environ.get(ENV_COORD), os.environ.get(ENV_AUTO, "").strip().lower()
     if not coord and auto in ("", "0", "off", "no"):
         return False
-    from jax._src import xla_bridge
-
-    if xla_bridge.backends_are_initialized():
-        raise RuntimeError(
-            f"{ENV_COORD or ENV_AUTO} is set but JAX already computed something in this "
-            "process: import jaxpursuit (or call jaxpursuit.batch.init_from_env()) before "
-            "any JAX computation")
     kw = {}
     if os.environ.get("JAXPURSUIT_HEARTBEAT_TIMEOUT"):
         kw["heartbeat_timeout_seconds"] = int(float(os.environ["JAXPURSUIT_HEARTBEAT_TIMEOUT"]))
@@ -89,30 +82,37 @@ def init_from_env() -> bool:
         except (KeyError, ValueError):
             raise RuntimeError(f"{ENV_COORD} needs integer {ENV_N} and {ENV_ID}: set both "
                                f"(e.g. {ENV_N}=2 {ENV_ID}=0), or unset {ENV_COORD}") from None
-        jax.distributed.initialize(coord, n, i, cluster_detection_method="deactivate", **kw)
+        args, kw = (coord, n, i), dict(kw, cluster_detection_method="deactivate")
     else:
         method = None if auto in ("1", "auto", "yes", "on") else auto
-        jax.distributed.initialize(cluster_detection_method=method, **kw)
+        args, kw = (), dict(kw, cluster_detection_method=method)
+    try:
+        jax.distributed.initialize(*args, **kw)
+    except RuntimeError as e:  # JAX refuses once its backends exist
+        raise RuntimeError(
+            f"{ENV_COORD if coord else ENV_AUTO} is set, so this process is one of several, "
+            "but it joined too late: call jaxpursuit.batch.initialize() at the start of the "
+            f"script, before any JAX computation ({e})") from e
     return True
 
 
 def process_count() -> int:
-    """The number of processes of this run (joins the cluster first, :func:`init_from_env`).
+    """The number of processes of this run (joins the cluster first, :func:`initialize`).
 
     Returns:
         ``jax.process_count()``, ``1`` in a single-process run.
     """
-    init_from_env()
+    initialize()
     return jax.process_count()
 
 
 def process_index() -> int:
-    """This process's index (joins the cluster first, :func:`init_from_env`).
+    """This process's index (joins the cluster first, :func:`initialize`).
 
     Returns:
         ``jax.process_index()``, ``0 .. process_count() - 1`` (``0`` in a single-process run).
     """
-    init_from_env()
+    initialize()
     return jax.process_index()
 
 
@@ -135,8 +135,8 @@ def _client():
     c = distributed.global_state.client
     if c is None:
         raise RuntimeError("the JAX distributed runtime is not initialized: set "
-                           f"{ENV_COORD} (or {ENV_AUTO}) before importing jaxpursuit, or call "
-                           "jax.distributed.initialize() first")
+                           f"{ENV_COORD} (or {ENV_AUTO}) and call jaxpursuit.batch.initialize() "
+                           "first, or call jax.distributed.initialize()")
     return c
 
 

@@ -90,11 +90,18 @@ def main(argv=None) -> int:
         the exit status: 0 on success, 2 for an error in the arguments, the model or a
         file (printed as ``error: ...`` on stderr), or the command's own status.
     """
+    import jax
+
+    from ..batch import initialize
     from ..models import ModelError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     QUIET["on"] = bool(args.quiet)
+    # the command line computes in float64, and joins the cluster its environment names
+    # (JAXPURSUIT_COORDINATOR, ...) before anything computes
+    jax.config.update("jax_enable_x64", True)
+    initialize()
     try:
         return int(args.func(args) or 0)
     except (ModelError, ParseError, ValueError, FileExistsError) as e:

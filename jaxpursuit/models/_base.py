@@ -14,6 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import require_x64
+
 __all__ = ["Param", "Model", "ModelError"]
 
 
@@ -363,8 +365,10 @@ class Model:
 
         Unknown names, NaN/inf and out-of-range values raise :class:`ModelError` naming
         the parameter and its allowed range. Arrays are allowed (for batches); they are
-        checked element by element where they are concrete.
+        checked element by element where they are concrete. Without JAX's 64-bit mode
+        :class:`jaxpursuit.Float64Required` says how to switch it on.
         """
+        require_x64()
         given = self.parameter_set(set_name) if set_name is not None else {}
         given.update(overrides or {})
         given.update(kw)

@@ -135,7 +135,7 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
     import jax
     import jax.numpy as jnp
 
-    from ..branch import Settings, continuation_batch
+    from ..branch import K_BOUNDARY, Settings, continuation_batch
 
     model = aero.aero3d
     a, omega = np.broadcast_arrays(np.atleast_1d(np.asarray(a, float)),
@@ -160,7 +160,7 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
         B = continuation_batch(_problem(), jnp.asarray(start[idx]), jnp.asarray(stop[idx]),
                                params=P, settings=st)
         kinds = np.asarray(B.events.kind)
-        m = (kinds == 7)  # the singular boundary: the engagement k = 1, r = 0
+        m = kinds == K_BOUNDARY  # the singular boundary: the engagement k = 1, r = 0
         has = m.any(axis=1)
         j = m.argmax(axis=1)
         rows = np.arange(batch)

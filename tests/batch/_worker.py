@@ -17,6 +17,8 @@ import numpy as np
 
 import jaxpursuit as jp
 
+jax.config.update("jax_enable_x64", True)
+jp.batch.initialize()  # one of the processes of the cluster its environment names
 mode, out, log = sys.argv[1:4]
 rank = jax.process_index()
 assert jax.process_count() == 2 and len(jax.local_devices()) == 1
