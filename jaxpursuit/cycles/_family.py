@@ -48,6 +48,9 @@ class CycleStatus(BranchStatus):
     period_unbounded = ("the period reached max_period: the family approaches a homoclinic "
                         "orbit or a saddle-node on the cycle, where the period grows "
                         "without bound")
+    period_vanished = ("the period went to zero: the family collapsed onto the trivial zero "
+                       "T = 0 of the shooting residual, which is no cycle (start closer to "
+                       "the cycle: a smaller step from the Hopf point, more steps)")
 
 
 @dataclass
@@ -277,6 +280,8 @@ def _lane_points(b, max_period):
     where the period reached ``max_period``, the family ends at that refined point."""
     cnt = int(b.count)
     status = STATUS[int(b.status)]
+    if status == "boundary":  # the shooting model's domain is the period
+        status = "period_vanished"
     ev = b.event_list()
     ends = [e for e in ev if e["kind"] == "level" and e.get("expr") == PERIOD_EXPR]
     if max_period is not None and ends:

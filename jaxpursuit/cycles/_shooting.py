@@ -108,7 +108,11 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
         guess = tuple(float(v) for v in np.tile(np.asarray(x_ref), segments)) + (1.0,)
     section = {**{k: Param(float(z)) for k, z in zip(xs_names, np.asarray(x_ref))},
                **{k: Param(float(z)) for k, z in zip(vs_names, np.asarray(v_ref))}}
+    # the domain is the period: the residual has a trivial zero at T = 0 for every point of
+    # the section, so a family that collapses onto it ends there (status boundary), and a
+    # start that converges onto it is no cycle (start_failed)
     sm = Model(f"{model.name}_cycles", G, names, {**model.params, **section},
+               domain=lambda u, p: u[-1],
                guess=tuple(float(g) for g in guess), time=model.time,
                description=f"shooting residual of the cycles of {model.name}")
     sm.base_model = model

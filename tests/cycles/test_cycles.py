@@ -64,6 +64,14 @@ def test_hopf_normal_form_supercritical():
     assert cb.folds == []
     rows = cb.rows()
     assert rows[-1]["period"] == pytest.approx(np.pi, abs=1e-8)
+    assert cb.to_xarray()["period"].values[-1] == rows[-1]["period"]
+    # a guess whose period is far too short: Newton lands on the trivial zero T = 0 of the
+    # shooting residual (every point of the section), which is no cycle
+    short = cycles.CycleGuess("mu", 0.25, np.array([0.5, 0.0]), 0.05, {"w": W})
+    bad = cycles.continue_cycles(m, "mu", short, 0.5)
+    assert bad.status == "start_failed" and len(bad.param) == 0
+    with pytest.raises(jp.StatusError, match="the family of cycles ended with start_failed"):
+        cycles.continue_cycles(m, "mu", short, 0.5, throw=True)
 
 
 def test_hopf_normal_form_subcritical():
