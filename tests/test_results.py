@@ -26,7 +26,7 @@ def test_one_vocabulary_of_statuses():
         "closed_loop", "start_failed")
     assert jp.status_message(2) == "max_steps: used all max_steps points (raise max_steps)"
     # the cycles' statuses extend the branch's, with the same codes
-    assert _status.names(CycleStatus) == jp.STATUS + ("period_unbounded",)
+    assert _status.names(CycleStatus) == jp.STATUS + ("period_unbounded", "period_vanished")
     assert _status.code(CycleStatus, "start_failed") == jp.STATUS.index("start_failed")
     from jaxpursuit import simulate as sim
 
@@ -113,3 +113,19 @@ def test_trajectories_throw_and_tables(tmp_path):
     with open(tmp_path / "h.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["psi"]) for r in rows] == list(hs["psi"].values)
+
+
+def test_detectors_as_strategy_objects():
+    from jaxpursuit.branch import Fold, LevelCrossing, LevelTouch, TypeChange
+
+    prob = jp.ContinuationProblem("paper2d", "k", detect=(TypeChange(), "levels"))
+    assert prob.detect == frozenset({"type", "levels"})
+    # paper2d's level k = 1 is reached at an extremum (a touch): both level detectors run
+    assert prob.detectors == (TypeChange(), LevelCrossing(), LevelTouch())
+    assert jp.ContinuationProblem("paper2d", "k").detectors[0] == Fold()
+    b = jp.continuation(prob, 0.05, 0.99)
+    (tc,) = b.events_of("type_change")
+    assert tc["param"] == pytest.approx(2 / SQ5, abs=1e-8)  # focus -> node at k = 2/sqrt(5)
+    assert {e["kind"] for e in b.event_list()} == {"type_change"}
+    with pytest.raises(jp.ModelError, match="unknown detector 'folds'; choose from"):
+        jp.ContinuationProblem("paper2d", "k", detect=("folds",))

@@ -19,11 +19,7 @@ from jax.custom_batching import custom_vmap
 from .. import _status
 from .._compile import filter_jit
 from ..models import Model, ModelError, get_model
-from ._engine import run_batch
-from ._levels import Level, engagement_condition, parse_level
-from ._located import locate_events
-from ._newton import newton
-from ._problem import (
+from ._detectors import (
     DETECTORS,
     K_BOUNDARY,
     K_BP,
@@ -32,8 +28,21 @@ from ._problem import (
     K_LEVEL,
     K_STAB,
     K_TYPE,
-    ContinuationProblem,
+    Boundary,
+    BranchPoint,
+    Detector,
+    Fold,
+    Hopf,
+    LevelCrossing,
+    LevelTouch,
+    StabilityChange,
+    TypeChange,
 )
+from ._engine import run_batch
+from ._levels import Level, engagement_condition, parse_level
+from ._located import locate_events
+from ._newton import newton
+from ._problem import ContinuationProblem
 from ._result import (
     EVENT_KINDS,
     FAILURES,
@@ -66,6 +75,15 @@ __all__ = [
     "START_FAILED",
     "EVENT_KINDS",
     "DETECTORS",
+    "Detector",
+    "Fold",
+    "Hopf",
+    "BranchPoint",
+    "StabilityChange",
+    "TypeChange",
+    "Boundary",
+    "LevelCrossing",
+    "LevelTouch",
     "K_FOLD",
     "K_HOPF",
     "K_BP",

@@ -14,22 +14,18 @@ from jax import lax
 from .._bracket import illinois_update, secant_point
 from ..linalg import eigvals
 from ._context import _Ctx
-from ._newton import value_and_jacobian
-from ._problem import (
-    C_BP,
+from ._detectors import (
     C_DOM,
-    C_FOLD,
     C_HOPF,
     C_LEV,
     C_TYPE,
     K_BOUNDARY,
-    K_BP,
-    K_FOLD,
     K_HOPF,
     K_LEVEL,
     K_STAB,
-    K_TYPE,
+    Intervals,
 )
+from ._newton import value_and_jacobian
 from ._result import Events
 
 
@@ -160,9 +156,9 @@ def _check_critical(kind0, kind, conv, lam):
 _AXIS_TOL = 1e-6
 
 
-def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
-    n = prob.model.n
-    S = st.max_steps
+def _intervals(prob, st, buf, count, L, bnd_end) -> Intervals:
+    """What the detectors read about each interval between consecutive points."""
+    n, S = prob.model.n, st.max_steps
     TV, NU = buf["TV"], buf["NU"]
     a, b = TV[:-1], TV[1:]
     idx = jnp.arange(S - 1)
@@ -173,49 +169,30 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
         jnp.minimum(jnp.abs(a[:, C_DOM]), jnp.abs(b[:, C_DOM])) >= st.boundary)
     nu_a, nu_b = NU[:-1], NU[1:]
     eig_ok = same_side & (nu_a >= 0) & (nu_b >= 0) & pair & fin[:, C_HOPF] & fin[:, C_TYPE]
-    dstab = nu_a != nu_b
     # a type change: the number of complex pairs changes (n <= 3: the type test changes
     # sign, which it does only there; n > 3: the stored counts differ)
     if n <= 3:
         ch_type = sc[:, C_TYPE]
     else:
         ch_type = (a[:, C_TYPE] != b[:, C_TYPE]) & fin[:, C_TYPE]
-    # The detectors: a mask of the intervals where each fires. The Hopf point is detected
-    # by its test function and a change of the unstable count, and refined on the real part
-    # closest to zero (the Hopf test also vanishes at neutral saddles).
-    model = prob.model
+    cg = slice(C_LEV, C_LEV + L)
+    # at a singular end point the end-of-branch check reports the levels reached there
+    # (refining onto r = 0 on the original field would be ill-conditioned)
+    last = (idx + 2 == count)[:, None]
+    level_end = bnd_end & last & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol)
+    small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
+    return Intervals(sc=sc, eig_ok=eig_ok, dstab=nu_a != nu_b, ch_type=ch_type,
+                     level_end=level_end, level_small=small, last_at_boundary=bnd_end & last,
+                     n_levels=L)
 
-    # (kind code, test, mask over the intervals (S - 1, width), detector name)
-    dets = [(K_FOLD, "fold", sc[:, C_FOLD:C_FOLD + 1], "fold"),
-            (K_HOPF, "crit", (sc[:, C_HOPF] & eig_ok & dstab)[:, None], "hopf"),
-            (K_BP, "bp", sc[:, C_BP:C_BP + 1], "branch_point"),
-            (K_STAB, "crit", (eig_ok & dstab)[:, None], "stability"),
-            (K_TYPE, "type", (ch_type & eig_ok)[:, None], "type")]
-    dets = [d[:3] for d in dets if d[3] in prob.detect]
-    if prob.through_singular:
-        dets.append((K_BOUNDARY, "dom", sc[:, C_DOM:C_DOM + 1]))
-    if L and "levels" in prob.detect:
-        cg = slice(C_LEV, C_LEV + L)
-        cd = slice(C_LEV + L, C_LEV + 2 * L)
-        # at a singular end point the end-of-branch check below reports the levels reached
-        # there (refining onto r = 0 on the original field would be ill-conditioned)
-        last = (idx + 2 == count)[:, None]
-        at_end = bnd_end & last & (jnp.abs(TV[jnp.maximum(count - 1, 0), cg]) <= st.touch_tol)
-        dets.append((K_LEVEL, "lev", sc[:, cg] & ~at_end))
-        small = jnp.minimum(jnp.abs(a[:, cg]), jnp.abs(b[:, cg])) < 1e-2
-        if any(lev.touch for lev in prob.levels):
-            dets.append((-K_LEVEL, "touch", sc[:, cd] & ~sc[:, cg] & small & ~(bnd_end & last)))
 
-    def g_all(c, v):
-        return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
-                          for lev in prob.levels])
-
-    tests = {d[1] for d in dets}
+def _test_function(prob, dets, tests):
+    """The test of detector ``d`` (data) at ``v``: under vmap a switch would evaluate every
+    branch anyway, so the tests the detectors need are computed once (sharing the tangent
+    and the Jacobian) and the one of ``d`` is selected."""
+    n = prob.model.n
 
     def test(c, v, t0, d, jl, ref):
-        """The test function of detector ``d`` (data) at ``v``: under vmap a switch would
-        evaluate every branch anyway, so the tests the detectors need are computed once
-        (sharing the tangent and the Jacobian) and the one of ``d`` is selected."""
         out = {}
         if tests & {"fold", "bp", "touch"}:
             t, A, bp = c.tangent(v, t0)
@@ -234,7 +211,7 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             out["dom"] = c.domain(v)
         jl0 = jnp.maximum(jl, 0)
         if "lev" in tests:
-            out["lev"] = g_all(c, v)[jl0]
+            out["lev"] = _levels_at(prob, c, v)[jl0]
         if "touch" in tests:
             out["touch"] = jnp.stack(c.level_slopes(v, t))[jl0]
         vals = jnp.stack([jnp.asarray(out[dt[1]], jnp.float64) for dt in dets])
@@ -242,73 +219,77 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             return vals[d], err
         return vals[d]
 
-    empty = Events(
-        kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
-        x=jnp.full((E, n), jnp.nan), eigvals=jnp.full((E, n), jnp.nan + 0j),
-        bracket=jnp.full((E, 2), jnp.nan), converged=jnp.zeros((E,), bool),
-        level=jnp.full((E,), -1, jnp.int32), step=jnp.full((E,), -1, jnp.int32),
-        count=jnp.zeros((), jnp.int32),
-    )
-    if not dets:
-        ev, n_ref = empty, jnp.zeros((), jnp.int32)
-    else:
-        # All detectors share one refinement loop: the candidates in order along the branch
-        # (then detector order, then level), the first E of them. Columns of M: the
-        # detectors' widths side by side; per column its detector and level index.
-        M = jnp.concatenate([d[2] for d in dets], axis=1)
-        W = M.shape[1]
-        col_det = jnp.array([k for k, d in enumerate(dets) for _ in range(d[2].shape[1])],
-                            jnp.int32)
-        col_lev = jnp.array([j if d[1] in ("lev", "touch") else -1 for d in dets
-                             for j in range(d[2].shape[1])], jnp.int32)
-        kinds = jnp.array([d[0] for d in dets], jnp.int32)
-        type_det = jnp.array([d[1] == "type" for d in dets])
-        flat = M.reshape(-1)
-        found = jnp.nonzero(flat, size=E, fill_value=0)[0].astype(jnp.int32)
-        n_d = jnp.minimum(jnp.sum(flat), E).astype(jnp.int32)
+    return test
 
-        def refine_one(k, carry):
-            ev, n_it = carry
-            step, col = found[k] // W, found[k] % W
-            d, jl = col_det[col], col_lev[col]
-            kind0 = kinds[d]
-            u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
-            # the type test, n > 3: relative to the pair count on the bracket's complex side
-            ref = jnp.maximum(TV[step, C_TYPE], TV[step + 1, C_TYPE]).astype(jnp.int32) \
-                if n > 3 else None
-            v, t, conv, it, _ = _refine(
-                ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
-                type_det[d] & (model.n > 3), st.refine_iters,
-                certify=type_det[d] if "type" in tests else None)
-            if prob.spectral:
-                _, A = value_and_jacobian(ctx.F, v)
-                lam = eigvals(ctx.jac_orig(v, A))
-            else:
-                lam = jnp.full((n,), jnp.nan * (1 + 1j))
-            kind = jnp.abs(kind0)
-            if prob.spectral:
-                kind, conv = _check_critical(kind0, kind, conv, lam)
-            lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
-            if L:  # a touch counts only where the level is (nearly) reached
-                g = g_all(ctx, v)[jnp.maximum(jl, 0)]
-                kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)
-            ev = Events(
-                kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
-                x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
-                bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
-                converged=ev.converged.at[k].set(conv),
-                level=ev.level.at[k].set(jl),
-                step=ev.step.at[k].set(step), count=ev.count,
-            )
-            return ev, n_it + it
 
-        ev, n_ref = lax.fori_loop(0, n_d, refine_one, (empty, jnp.zeros((), jnp.int32)))
-    # rejected touches (kind 0) out, order kept
-    order = jnp.argsort(ev.kind <= 0, stable=True)
-    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, ev)
-    n_found = jnp.sum(ev.kind > 0).astype(jnp.int32)
+def _levels_at(prob, c, v):
+    n = prob.model.n
+    return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
+                      for lev in prob.levels])
 
-    # end-of-branch events: the singular boundary, and levels reached exactly there
+
+def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
+    """The candidates of every detector refined in one loop: in order along the branch
+    (then detector order, then level), the first ``E`` of them."""
+    n, model, TV = prob.model.n, prob.model, buf["TV"]
+    E = empty.kind.shape[0]
+    # columns of M: the detectors' widths side by side; per column its detector and level
+    # index
+    M = jnp.concatenate([d[2] for d in dets], axis=1)
+    W = M.shape[1]
+    col_det = jnp.array([k for k, d in enumerate(dets) for _ in range(d[2].shape[1])],
+                        jnp.int32)
+    col_lev = jnp.array([j if d[1] in ("lev", "touch") else -1 for d in dets
+                         for j in range(d[2].shape[1])], jnp.int32)
+    kinds = jnp.array([d[0] for d in dets], jnp.int32)
+    type_det = jnp.array([d[1] == "type" for d in dets])
+    flat = M.reshape(-1)
+    found = jnp.nonzero(flat, size=E, fill_value=0)[0].astype(jnp.int32)
+    n_d = jnp.minimum(jnp.sum(flat), E).astype(jnp.int32)
+
+    def refine_one(k, carry):
+        ev, n_it = carry
+        step, col = found[k] // W, found[k] % W
+        d, jl = col_det[col], col_lev[col]
+        kind0 = kinds[d]
+        u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
+        # the type test, n > 3: relative to the pair count on the bracket's complex side
+        ref = jnp.maximum(TV[step, C_TYPE], TV[step + 1, C_TYPE]).astype(jnp.int32) \
+            if n > 3 else None
+        v, t, conv, it, _ = _refine(
+            ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
+            type_det[d] & (model.n > 3), st.refine_iters,
+            certify=type_det[d] if "type" in tests else None)
+        if prob.spectral:
+            _, A = value_and_jacobian(ctx.F, v)
+            lam = eigvals(ctx.jac_orig(v, A))
+        else:
+            lam = jnp.full((n,), jnp.nan * (1 + 1j))
+        kind = jnp.abs(kind0)
+        if prob.spectral:
+            kind, conv = _check_critical(kind0, kind, conv, lam)
+        lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
+        if L:  # a touch counts only where the level is (nearly) reached
+            g = _levels_at(prob, ctx, v)[jnp.maximum(jl, 0)]
+            kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)
+        ev = Events(
+            kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),
+            x=ev.x.at[k].set(v[:n]), eigvals=ev.eigvals.at[k].set(lam),
+            bracket=ev.bracket.at[k].set(jnp.stack([u0[n], u1[n]])),
+            converged=ev.converged.at[k].set(conv),
+            level=ev.level.at[k].set(jl),
+            step=ev.step.at[k].set(step), count=ev.count,
+        )
+        return ev, n_it + it
+
+    ev, n_ref = lax.fori_loop(0, n_d, refine_one, (empty, jnp.zeros((), jnp.int32)))
+    return ev, n_ref
+
+
+def _end_events(prob, ctx, st, buf, ev, n_found, count, bnd_end, u_f, lam_f):
+    """The end-of-branch events after the ``n_found`` refined ones: the singular boundary,
+    and the levels reached exactly there."""
+    n, E = prob.model.n, ev.kind.shape[0]
     extra = [(K_BOUNDARY, -1, bnd_end)]
     x_f, q_f = u_f[:n], ctx.q(u_f[n])
     for jl, lev in enumerate(prob.levels):
@@ -334,7 +315,36 @@ def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
             count=ev.count,
         )
         n_found = n_found + put.astype(n_found.dtype)
+    return ev
 
+
+def _events(prob, ctx, st, buf, count, E, L, status, bnd_end, u_f, lam_f):
+    """The refined events of a lane: every candidate of every detector through one shared
+    refinement loop, then the end-of-branch events, compacted in order."""
+    n = prob.model.n
+    iv = _intervals(prob, st, buf, count, L, bnd_end)
+    # (kind code, test, mask over the intervals (S - 1, width)) of each detector that runs
+    dets = [(d.kind, d.test, d.mask(iv)) for d in prob.detectors]
+    tests = {d[1] for d in dets}
+    test = _test_function(prob, dets, tests)
+
+    empty = Events(
+        kind=jnp.zeros((E,), jnp.int32), param=jnp.full((E,), jnp.nan),
+        x=jnp.full((E, n), jnp.nan), eigvals=jnp.full((E, n), jnp.nan + 0j),
+        bracket=jnp.full((E, 2), jnp.nan), converged=jnp.zeros((E,), bool),
+        level=jnp.full((E,), -1, jnp.int32), step=jnp.full((E,), -1, jnp.int32),
+        count=jnp.zeros((), jnp.int32),
+    )
+    if not dets:
+        ev, n_ref = empty, jnp.zeros((), jnp.int32)
+    else:
+        ev, n_ref = _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L)
+    # rejected touches (kind 0) out, order kept
+    order = jnp.argsort(ev.kind <= 0, stable=True)
+    ev = jax.tree.map(lambda z: z[order] if z.ndim else z, ev)
+    n_found = jnp.sum(ev.kind > 0).astype(jnp.int32)
+
+    ev = _end_events(prob, ctx, st, buf, ev, n_found, count, bnd_end, u_f, lam_f)
     # compact: drop rejected (kind 0) slots, keep order
     valid = ev.kind > 0
     order = jnp.argsort(~valid, stable=True)

@@ -30,8 +30,9 @@ from jax import lax
 from ..linalg import det
 from ._context import _Ctx, _null_vector
 from ._detect import _events, _refine
+from ._detectors import C_BP, C_FOLD, C_LEV
 from ._newton import newton, value_and_jacobian
-from ._problem import C_BP, C_FOLD, C_LEV, ContinuationProblem
+from ._problem import ContinuationProblem
 from ._result import (
     BOUNDARY,
     CLOSED_LOOP,

@@ -1,6 +1,5 @@
 """What a branch computation continues: :class:`ContinuationProblem` (a model, the
-continued parameter, the levels watched, the detectors run), and the codes the engine
-stores (columns of the per-point test vector, event kinds)."""
+continued parameter, the levels watched, the detectors run)."""
 
 from __future__ import annotations
 
@@ -9,18 +8,10 @@ import functools
 import equinox as eqx
 
 from ..models import Model, ModelError
+from ._detectors import DETECTOR_NAMES, detectors_of, names_of
 from ._levels import Level, parse_level
 
-__all__ = ["ContinuationProblem", "DETECTORS", "K_FOLD", "K_HOPF", "K_BP", "K_STAB", "K_TYPE",
-           "K_LEVEL", "K_BOUNDARY"]
-
-# columns of the per-point test vector
-C_FOLD, C_BP, C_HOPF, C_TYPE, C_DOM, C_CRIT, C_LEV = range(7)
-# event kind codes (see EVENT_KINDS)
-K_FOLD, K_HOPF, K_BP, K_STAB, K_TYPE, K_LEVEL, K_BOUNDARY = 1, 2, 3, 4, 5, 6, 7
-
-#: The event detectors of a branch (all run by default; see ``ContinuationProblem.detect``).
-DETECTORS = frozenset({"fold", "hopf", "branch_point", "stability", "type", "levels"})
+__all__ = ["ContinuationProblem"]
 
 
 class ContinuationProblem(eqx.Module):
@@ -35,10 +26,12 @@ class ContinuationProblem(eqx.Module):
             (same zero set, smooth across ``r = 0``), so the branch passes the singular
             line as an ordinary fold; eigenvalues and stability are still those of the
             original field (undefined exactly on the line).
-        detect: the event detectors to run (default all of :data:`DETECTORS`). Without
+        detect: the event detectors to run, by name (:data:`DETECTORS`) or as
+            :class:`~jaxpursuit.branch.Detector` objects (default all). Without
             ``"hopf"``, ``"stability"`` and ``"type"`` no eigenvalues are computed (the
             curves of :mod:`jaxpursuit.curves`, whose augmented Jacobian has no meaningful
-            spectrum, run that way).
+            spectrum, run that way). The problem keeps their names (static); the engine
+            runs :attr:`detectors`.
     """
 
     model: Model = eqx.field(static=True)
@@ -64,12 +57,16 @@ class ContinuationProblem(eqx.Module):
         cons = tuple(_constraint_level(model, name) for name in model.constraints)
         self.levels = tuple(parse_level(model, s) for s in specs) + cons
         self.through_singular = bool(through_singular)
-        detect = DETECTORS if detect is None else frozenset(detect)
-        unknown = detect - DETECTORS
-        if unknown:
-            raise ModelError(f"unknown detectors {sorted(unknown)}; choose from "
-                             f"{sorted(DETECTORS)}")
-        self.detect = frozenset(detect)
+        try:
+            self.detect = DETECTOR_NAMES if detect is None else names_of(detect)
+        except ValueError as e:
+            raise ModelError(str(e)) from None
+
+    @property
+    def detectors(self) -> tuple:
+        """The :class:`~jaxpursuit.branch.Detector` objects that run, in the engine's
+        order."""
+        return detectors_of(self)
 
     @property
     def spectral(self) -> bool:
