@@ -5,6 +5,7 @@ import csv
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -83,8 +84,9 @@ def test_branch_as_dataset_and_csv(branch2d, tmp_path):
         rows = list(csv.DictReader(fh))
     assert len(rows) == n and list(rows[0])[:3] == ["k", "r", "phi"]
     assert [float(r["r"]) for r in rows] == list(ds["r"].values)
+    two = jax.tree.map(lambda z: jnp.stack([z, z]), branch2d)  # a batch of two lanes
     with pytest.raises(ValueError, match="single branch"):
-        jp.continuation_batch("paper2d", jnp.array([0.1, 0.4]), 0.99, param="k").to_xarray()
+        two.to_xarray()
 
 
 def test_trajectories_throw_and_tables(tmp_path):

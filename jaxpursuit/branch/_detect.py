@@ -159,7 +159,7 @@ _AXIS_TOL = 1e-6
 def _intervals(prob, st, buf, count, L, bnd_end) -> Intervals:
     """What the detectors read about each interval between consecutive points."""
     n, S = prob.model.n, st.max_steps
-    TV, NU = buf["TV"], buf["NU"]
+    TV, NU = buf.TV, buf.NU
     a, b = TV[:-1], TV[1:]
     idx = jnp.arange(S - 1)
     pair = idx + 1 < count
@@ -231,7 +231,7 @@ def _levels_at(prob, c, v):
 def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
     """The candidates of every detector refined in one loop: in order along the branch
     (then detector order, then level), the first ``E`` of them."""
-    n, model, TV = prob.model.n, prob.model, buf["TV"]
+    n, model, TV = prob.model.n, prob.model, buf.TV
     E = empty.kind.shape[0]
     # columns of M: the detectors' widths side by side; per column its detector and level
     # index
@@ -252,7 +252,7 @@ def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
         step, col = found[k] // W, found[k] % W
         d, jl = col_det[col], col_lev[col]
         kind0 = kinds[d]
-        u0, t0, u1 = buf["U"][step], buf["T"][step], buf["U"][step + 1]
+        u0, t0, u1 = buf.U[step], buf.T[step], buf.U[step + 1]
         # the type test, n > 3: relative to the pair count on the bracket's complex side
         ref = jnp.maximum(TV[step, C_TYPE], TV[step + 1, C_TYPE]).astype(jnp.int32) \
             if n > 3 else None
@@ -307,7 +307,7 @@ def _end_events(prob, ctx, st, buf, ev, n_found, count, bnd_end, u_f, lam_f):
             x=ev.x.at[slot].set(jnp.where(put, x_f, ev.x[slot])),
             eigvals=ev.eigvals.at[slot].set(jnp.where(put, lam_f, ev.eigvals[slot])),
             bracket=ev.bracket.at[slot].set(
-                jnp.where(put, jnp.stack([buf["U"][jnp.maximum(last - 1, 0), n], u_f[n]]),
+                jnp.where(put, jnp.stack([buf.U[jnp.maximum(last - 1, 0), n], u_f[n]]),
                           ev.bracket[slot])),
             converged=ev.converged.at[slot].set(jnp.where(put, True, ev.converged[slot])),
             level=ev.level.at[slot].set(jnp.where(put, jl, ev.level[slot])),

@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import functools
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jax import lax
 
 from ..linalg import det
+from ..stability import UNDEFINED
 from ._context import _Ctx, _null_vector
 from ._detect import _events, _refine
 from ._detectors import C_BP, C_FOLD, C_LEV
@@ -49,6 +51,44 @@ from ._result import (
 __all__ = ["run_batch", "TRACE_COUNT"]
 
 RUNNING = -1
+
+
+class Lane(eqx.Module):
+    """The main loop's state of one lane: the step counter ``i`` (valid points so far
+    minus one), the current point ``u`` and tangent ``t``, the step ``ds``, the status
+    (``RUNNING`` until the lane stops), counters (Newton iterations, rejected steps, loop
+    iterations), the point where it left the range or the domain (``u_exit``), its start
+    point and tangent (for the closed-loop test) and its parameter window ``lo, hi``
+    (with the tolerance ``wtol`` of the end test)."""
+
+    i: jax.Array
+    u: jax.Array
+    t: jax.Array
+    ds: jax.Array
+    status: jax.Array
+    newton: jax.Array
+    rejected: jax.Array
+    iters: jax.Array
+    u_exit: jax.Array
+    u_s: jax.Array
+    t_s: jax.Array
+    lo: jax.Array
+    hi: jax.Array
+    wtol: jax.Array
+
+
+class Row(eqx.Module):
+    """What is stored per point: ``U`` the point ``(x, lam)``, ``T`` its tangent, ``TV``
+    the vector of test functions (columns ``C_*``), ``LAM`` the eigenvalues, ``NU`` the
+    unstable count, ``TY`` the type code. The point buffers are a ``Row`` of arrays with
+    the points along their leading axes."""
+
+    U: jax.Array
+    T: jax.Array
+    TV: jax.Array
+    LAM: jax.Array
+    NU: jax.Array
+    TY: jax.Array
 
 TRACE_COUNT = [0]  # incremented each time a batch of branches is traced (tests: no recompiles)
 
@@ -84,7 +124,7 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
     if not prob.through_singular:
         start_ok = start_ok & (ctx.domain(u_s) >= st.boundary)
     lam_s, nu_s, ty_s, tv_s = ctx.point(u_s, t_s, A0, bp_s)
-    state = dict(
+    state = Lane(
         i=jnp.zeros((), jnp.int32), u=u_s, t=t_s, ds=st.ds + 0.0,
         # a field (or Jacobian) that is not finite at the start is named as such
         status=jnp.where(start_ok, RUNNING, jnp.where(
@@ -93,7 +133,7 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
         newton=it0, rejected=jnp.zeros((), jnp.int32), iters=jnp.zeros((), jnp.int32),
         u_exit=u_s, u_s=u_s, t_s=t_s, lo=lo, hi=hi, wtol=1e-9 * (1.0 + (hi - lo)),
     )
-    row = dict(U=u_s, T=t_s, TV=tv_s, LAM=lam_s, NU=nu_s, TY=ty_s)
+    row = Row(U=u_s, T=t_s, TV=tv_s, LAM=lam_s, NU=nu_s, TY=ty_s)
     return state, row
 
 
@@ -105,8 +145,8 @@ def _step(prob, st, c, p):
     n, S = prob.model.n, st.max_steps
     ctx = _Ctx(prob, p, st)
     wrap = _wrap_fn(prob.model)
-    running = c["status"] == RUNNING
-    u, t, ds, i, u_s, t_s = c["u"], c["t"], c["ds"], c["i"], c["u_s"], c["t_s"]
+    running = c.status == RUNNING
+    u, t, ds, i, u_s, t_s = c.u, c.t, c.ds, c.i, c.u_s, c.t_s
     u_pred = u + ds * t
     v, conv, it = ctx.correct(u, t, ds, u_pred)
     t_new, A, bp = ctx.tangent(v, t)
@@ -121,7 +161,7 @@ def _step(prob, st, c, p):
     good = conv_f & (jnp.dot(t_new, t) >= jnp.cos(st.max_angle)) & ~pred_out & ~v_out
     hit_boundary = ~good & (pred_out | (conv_f & v_out))
     lam_v = v[n]
-    outside = (lam_v > c["hi"] + c["wtol"]) | (lam_v < c["lo"] - c["wtol"])
+    outside = (lam_v > c.hi + c.wtol) | (lam_v < c.lo - c.wtol)
     hit_end = good & outside
     keep = good & ~outside
     d0 = jnp.dot(t_s, wrap(u - u_s))
@@ -136,7 +176,7 @@ def _step(prob, st, c, p):
         jnp.where(good | hit_boundary, ds, ds * st.shrink),
     )
     failed = ~good & ~hit_boundary
-    iters = c["iters"] + 1
+    iters = c.iters + 1
     status = jnp.where(
         hit_boundary, BOUNDARY,
         jnp.where(hit_end, REACHED_END,
@@ -144,15 +184,13 @@ def _step(prob, st, c, p):
         jnp.where(failed & (ds_new < st.ds_min), jnp.where(finite, STEP_COLLAPSE, NONFINITE),
         jnp.where((j >= S - 2) | (iters >= 4 * S), MAX_STEPS, RUNNING)))))
     u_exit = jnp.where(hit_boundary, jnp.where(conv_f & v_out, v, u_pred),
-                       jnp.where(hit_end, v, c["u_exit"]))
-    new = dict(c)
-    new.update(
-        i=j, u=jnp.where(keep, v, u), t=jnp.where(keep, t_new, t), ds=ds_new,
-        status=status.astype(jnp.int32), newton=c["newton"] + it,
-        rejected=c["rejected"] + failed.astype(jnp.int32), iters=iters, u_exit=u_exit,
-    )
+                       jnp.where(hit_end, v, c.u_exit))
+    new = eqx.tree_at(
+        lambda z: (z.i, z.u, z.t, z.ds, z.status, z.newton, z.rejected, z.iters, z.u_exit), c,
+        (j, jnp.where(keep, v, u), jnp.where(keep, t_new, t), ds_new, status.astype(jnp.int32),
+         c.newton + it, c.rejected + failed.astype(jnp.int32), iters, u_exit))
     new = jax.tree.map(lambda a, b: jnp.where(running, a, b), new, c)
-    row = dict(U=v, T=t_new, TV=tv, LAM=lam, NU=nu, TY=ty)
+    row = Row(U=v, T=t_new, TV=tv, LAM=lam, NU=nu, TY=ty)
     idx = jnp.where(running & keep, j, S).astype(jnp.int32)
     return new, row, idx
 
@@ -163,15 +201,15 @@ def _finish(prob, st, c, buf, p):
     n, E, L = model.n, st.max_events, len(prob.levels)
     ctx = _Ctx(prob, p, st)
     wrap = _wrap_fn(model)
-    i, status = c["i"], c["status"]
-    lo, hi = c["lo"], c["hi"]
-    u_last, t_last = buf["U"][i], buf["T"][i]
+    i, status = c.i, c.status
+    lo, hi = c.lo, c.hi
+    u_last, t_last = buf.U[i], buf.T[i]
     is_end = status == REACHED_END
     is_bnd = status == BOUNDARY
-    edge = jnp.where(c["u_exit"][n] > hi, hi, lo)
+    edge = jnp.where(c.u_exit[n] > hi, hi, lo)
     regular = model.f_regular is not None and not prob.through_singular
     target = 0.0 if regular else st.boundary
-    f_exit = jnp.where(is_end, c["u_exit"][n] - edge, ctx.domain(c["u_exit"]) - target)
+    f_exit = jnp.where(is_end, c.u_exit[n] - edge, ctx.domain(c.u_exit) - target)
     need = is_end | is_bnd
     # the boundary point is found on f_regular where the model has one (domain = 0 is a
     # regular point there), the parameter end on the field itself
@@ -181,7 +219,7 @@ def _finish(prob, st, c, buf, p):
         return jnp.where(is_end, v[n] - edge, ctx.domain(v) - target)
 
     u_f, t_f, conv_f, it_f, _ = _refine(
-        ctx, u_last, t_last, c["u_exit"], end_test, False,
+        ctx, u_last, t_last, c.u_exit, end_test, False,
         jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit,
     )
     _, A_f, bp_f = ctx.tangent(u_f, t_f)  # the original field: undefined on r = 0
@@ -192,31 +230,32 @@ def _finish(prob, st, c, buf, p):
     # the boundary point refined beyond the parameter range (a step that left the domain
     # close to the end value): the branch reached the end before the boundary, whose
     # point is dropped; the status says reached_end
-    beyond = is_bnd & ((u_f[n] > hi + c["wtol"]) | (u_f[n] < lo - c["wtol"]))
+    beyond = is_bnd & ((u_f[n] > hi + c.wtol) | (u_f[n] < lo - c.wtol))
     status = jnp.where(beyond, REACHED_END, status)
     is_bnd = is_bnd & ~beyond
     append = need & conv_f & ~beyond
     closed = status == CLOSED_LOOP
     j = i + 1
-    row = dict(U=jnp.where(closed, u_last + wrap(buf["U"][0] - u_last), u_f),
-               T=jnp.where(closed, buf["T"][0], t_f), TV=jnp.where(closed, buf["TV"][0], tv_f),
-               LAM=jnp.where(closed, buf["LAM"][0], lam_f),
-               NU=jnp.where(closed, buf["NU"][0], nu_f), TY=jnp.where(closed, buf["TY"][0], ty_f))
+    # a closed loop ends on its first point (continued across the periods of its states)
+    row = jax.tree.map(lambda first, end: jnp.where(closed, first, end),
+                       eqx.tree_at(lambda r: r.U, jax.tree.map(lambda b: b[0], buf),
+                                   u_last + wrap(buf.U[0] - u_last)),
+                       Row(U=u_f, T=t_f, TV=tv_f, LAM=lam_f, NU=nu_f, TY=ty_f))
     add = append | closed
-    buf = {k: buf[k].at[j].set(jnp.where(add, row[k], buf[k][j])) for k in buf}
+    buf = jax.tree.map(lambda b, r: b.at[j].set(jnp.where(add, r, b[j])), buf, row)
     # no valid point when the branch could not start (also when its field was not finite
     # there: the start point was never an equilibrium)
     no_start = (status == START_FAILED) | (
-        (status == NONFINITE) & (i == 0) & ~jnp.all(jnp.isfinite(ctx.F(c["u_s"]))))
+        (status == NONFINITE) & (i == 0) & ~jnp.all(jnp.isfinite(ctx.F(c.u_s))))
     count = jnp.where(no_start, 0, jnp.where(add, i + 2, i + 1)).astype(jnp.int32)
     ev, n_ref = _events(prob, ctx, st, buf, count, E, L, status, is_bnd & append, u_f, lam_f)
     return Branch(
-        param=buf["U"][:, n], x=buf["U"][:, :n], eigvals=buf["LAM"], n_unstable=buf["NU"],
-        type=buf["TY"], count=count, status=status, status_backward=jnp.int32(NOT_RUN),
+        param=buf.U[:, n], x=buf.U[:, :n], eigvals=buf.LAM, n_unstable=buf.NU,
+        type=buf.TY, count=count, status=status, status_backward=jnp.int32(NOT_RUN),
         events=ev,
-        stats={"steps": i, "rejected": c["rejected"], "newton_iterations": c["newton"],
+        stats={"steps": i, "rejected": c.rejected, "newton_iterations": c.newton,
                "refine_iterations": n_ref + it_f, "end_refine_iterations": it_f,
-               "loop_iterations": c["iters"]},
+               "loop_iterations": c.iters},
         states=model.states, param_name=prob.param,
         level_exprs=tuple(lev.expr for lev in prob.levels),
     )
@@ -235,26 +274,28 @@ def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_s
     m_cols = C_LEV + 2 * L
     state, row = _per_lane(functools.partial(_start, prob), B)(st, x0, p, start, stop,
                                                                 dir_sign, lo, hi)
-    empty = {
-        "U": jnp.full((B, S + 1, n + 1), jnp.nan), "T": jnp.zeros((B, S + 1, n + 1)),
-        "TV": jnp.full((B, S + 1, m_cols), jnp.nan),
-        "LAM": jnp.full((B, S + 1, n), jnp.nan * (1 + 1j)),
-        "NU": jnp.full((B, S + 1), -1, jnp.int32), "TY": jnp.full((B, S + 1), 8, jnp.int32),
-    }
-    buf = {k: v.at[:, 0].set(row[k]) for k, v in empty.items()}
+    # the point buffers, one scratch row past the end (where a step that stores nothing
+    # writes)
+    empty = Row(
+        U=jnp.full((B, S + 1, n + 1), jnp.nan), T=jnp.zeros((B, S + 1, n + 1)),
+        TV=jnp.full((B, S + 1, m_cols), jnp.nan),
+        LAM=jnp.full((B, S + 1, n), jnp.nan * (1 + 1j)),
+        NU=jnp.full((B, S + 1), -1, jnp.int32), TY=jnp.full((B, S + 1), UNDEFINED, jnp.int32),
+    )
+    buf = jax.tree.map(lambda b, r: b.at[:, 0].set(r), empty, row)
     lanes = jnp.arange(B)
 
     def cond(carry):
-        return jnp.any(carry[0]["status"] == RUNNING)
+        return jnp.any(carry[0].status == RUNNING)
 
     def body(carry):
         state, buf = carry
         state, row, idx = _per_lane(functools.partial(_step, prob), B)(st, state, p)
-        buf = {k: buf[k].at[lanes, idx].set(row[k]) for k in buf}
+        buf = jax.tree.map(lambda b, r: b.at[lanes, idx].set(r), buf, row)
         return state, buf
 
     state, buf = lax.while_loop(cond, body, (state, buf))
-    buf = {k: v[:, :S] for k, v in buf.items()}
+    buf = jax.tree.map(lambda b: b[:, :S], buf)
     return _per_lane(functools.partial(_finish, prob), B)(st, state, buf, p)
 
 
