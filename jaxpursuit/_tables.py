@@ -15,16 +15,17 @@ import numpy as np
 __all__ = ["write_csv", "dataset"]
 
 
-def write_csv(path, rows: list[dict]) -> None:
-    """One row per dict (the first dict's keys are the columns), floats at full precision
-    (``repr``); an empty list writes an empty file."""
+def write_csv(path, rows: list[dict], columns=None) -> None:
+    """One row per dict, floats at full precision (``repr``). The columns are ``columns``
+    (a row's missing entries left blank), else the first dict's keys; no rows and no
+    columns write an empty file."""
     with open(path, "w", newline="") as fh:
-        if not rows:
+        if not rows and columns is None:
             return
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=list(columns if columns is not None else rows[0]))
         w.writeheader()
         for r in rows:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+            w.writerow({k: (repr(float(v)) if isinstance(v, float) else v) for k, v in r.items()})
 
 
 def dataset(variables: dict, coords: dict | None = None, attrs: dict | None = None):

@@ -88,7 +88,9 @@ def initialize() -> bool:
         args, kw = (), dict(kw, cluster_detection_method=method)
     try:
         jax.distributed.initialize(*args, **kw)
-    except RuntimeError as e:  # JAX refuses once its backends exist
+    except RuntimeError as e:
+        if "must be called before" not in str(e):  # not JAX's "too late": as raised
+            raise
         raise RuntimeError(
             f"{ENV_COORD if coord else ENV_AUTO} is set, so this process is one of several, "
             "but it joined too late: call jaxpursuit.batch.initialize() at the start of the "

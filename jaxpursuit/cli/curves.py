@@ -13,6 +13,7 @@ from ._common import (
     check_output,
     parse_range,
     parse_sets,
+    write_csv,
     write_json,
 )
 
@@ -107,21 +108,13 @@ def cmd_boundary(args) -> int:
 def _segments_csv(segs, path) -> None:
     """The segments of a reachable-set boundary in one CSV: ``segment``, ``limit``,
     ``on_boundary`` and the union of the segments' columns (blank where absent)."""
-    import csv
-
     cols = []
     for s in segs:
         for k in (*s.values, *s.extra_columns):
             if k not in cols:
                 cols.append(k)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["segment", "limit", *cols])
-        for j, s in enumerate(segs):
-            allc = {**s.values, **s.extra_columns}
-            for i in range(s.n_points):
-                w.writerow([j, s.limit] + [repr(float(allc[k][i])) if k in allc else ""
-                                           for k in cols])
+    rows = [{"segment": j, "limit": s.limit, **r} for j, s in enumerate(segs) for r in s.rows()]
+    write_csv(path, rows, columns=["segment", "limit", *cols])
 
 
 def cmd_sensitivity(args) -> int:

@@ -53,6 +53,11 @@ class CycleStatus(BranchStatus):
                        "the cycle: a smaller step from the Hopf point, more steps)")
 
 
+#: The statuses that ``throw=True`` raises on: the engine's failures, and a family that
+#: collapsed onto the trivial zero ``T = 0``.
+CYCLE_FAILURES = FAILURES + (_status.code(CycleStatus, "period_vanished"),)
+
+
 @dataclass
 class CycleBranch:
     """A continued family of cycles and, per valid point, what the orbit is like.
@@ -235,8 +240,9 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
             the status ``period_unbounded``: the approach to a homoclinic orbit or to a
             saddle-node on the cycle, where the period grows without bound.
         throw: raise :class:`jaxpursuit.StatusError` where a family ended in one of the
-            engine's failures (:data:`jaxpursuit.branch.FAILURES`), instead of returning
-            it with that status.
+            engine's failures (:data:`jaxpursuit.branch.FAILURES`) or with
+            ``period_vanished`` (:data:`CYCLE_FAILURES`), instead of returning it with
+            that status.
 
     Returns:
         a :class:`CycleBranch` (a list of them for a list of guesses).
@@ -254,7 +260,7 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     codes = np.asarray([_status.code(CycleStatus, c.status) for c in out])
     what = "the family of cycles" if len(out) == 1 else "a family of the batch"
     _status.check(CycleStatus, codes if isinstance(guess, (list, tuple)) else codes[0],
-                  FAILURES, what, throw)
+                  CYCLE_FAILURES, what, throw)
     return out if isinstance(guess, (list, tuple)) else out[0]
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import csv
+from .. import _tables
 
 __all__ = ["fmt", "write_csv", "markdown", "verdict", "summary_rows"]
 
@@ -55,23 +55,22 @@ def write_csv(path, items: list[dict]) -> None:
     fields = ["eta_paper", "quantity", "paper_re", "paper_im", "ours_re", "ours_im",
               "abs_diff", "eta_implied", "implied_re", "implied_im", "abs_diff_implied",
               "note"]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        for it in items:
-            paper, ours = _values(it, "paper"), _values(it, "ours")
-            imp = _values(it, "implied") if "implied" in it else [None] * 4
-            for q, pv, ov, iv in zip(_QUANT, paper, ours, imp):
-                pv, ov = complex(pv), complex(ov)
-                row = {"eta_paper": it["paper"]["eta"], "quantity": q,
-                       "paper_re": pv.real, "paper_im": pv.imag,
-                       "ours_re": repr(ov.real), "ours_im": repr(ov.imag),
-                       "abs_diff": f"{abs(ov - pv):.3e}", "note": verdict(it)}
-                if iv is not None:
-                    iv = complex(iv)
-                    row.update(eta_implied=repr(it["implied"]["eta"]), implied_re=repr(iv.real),
-                               implied_im=repr(iv.imag), abs_diff_implied=f"{abs(iv - pv):.3e}")
-                w.writerow(row)
+    rows = []
+    for it in items:
+        paper, ours = _values(it, "paper"), _values(it, "ours")
+        imp = _values(it, "implied") if "implied" in it else [None] * 4
+        for q, pv, ov, iv in zip(_QUANT, paper, ours, imp):
+            pv, ov = complex(pv), complex(ov)
+            row = {"eta_paper": it["paper"]["eta"], "quantity": q,
+                   "paper_re": pv.real, "paper_im": pv.imag,
+                   "ours_re": ov.real, "ours_im": ov.imag,
+                   "abs_diff": f"{abs(ov - pv):.3e}", "note": verdict(it)}
+            if iv is not None:
+                iv = complex(iv)
+                row.update(eta_implied=float(it["implied"]["eta"]), implied_re=iv.real,
+                           implied_im=iv.imag, abs_diff_implied=f"{abs(iv - pv):.3e}")
+            rows.append(row)
+    _tables.write_csv(path, rows, columns=fields)
 
 
 def markdown(items: list[dict]) -> str:
