@@ -1,11 +1,14 @@
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import jaxpursuit as jp
 from jaxpursuit.models import ModelError
+from jaxpursuit.models.aero import aero3d
+from jaxpursuit.models.guidance import pronav
 
 from .conftest import C1, C2, ETA_E
 
@@ -80,3 +83,36 @@ def test_user_model_api():
     x, ok = jp.find_equilibrium(m, {"lam": 0.25})
     assert bool(ok) and float(x[0]) == pytest.approx(0.5, abs=1e-14)
     assert "lam" in m.describe()
+
+
+def test_singular_field_derived_from_regular():
+    # the fields of singular=... models are f_regular divided by the domain in the named
+    # rates: checked against the equations written out, and the Jacobian against them too
+    x = jnp.array([0.6, 0.8, 0.1])
+    lam = (math.cos(0.8) - 0.8 * math.sin(0.1)) / 0.6  # pronav, k = 0.8, N = 3
+    f = np.asarray(pronav.f(x, pronav.parameters()))
+    assert f == pytest.approx([math.sin(0.8) - 0.8 * math.cos(0.1), lam - 1, 2 * lam],
+                              rel=1e-15, abs=1e-16)
+    assert pronav.singular == ("phi", "eps") and jp.paper3d.singular == ("phi",)
+    assert aero3d.singular == ()  # its regular form is more than a factor: both given
+    J = np.asarray(jax.jacfwd(jp.paper2d.f)(jnp.array([0.6, 0.8]), jp.paper2d.parameters()))
+    want = [[0.0, math.cos(0.8)], [-math.cos(0.8) / 0.36, -math.sin(0.8) / 0.6]]
+    np.testing.assert_allclose(J, want, rtol=1e-14)
+    # and where the domain vanishes, only the regular form is evaluated
+    assert np.all(np.isfinite(np.asarray(jp.paper2d.f_regular(jnp.array([0.0, 0.8]),
+                                                               jp.paper2d.parameters()))))
+
+
+@pytest.mark.parametrize("kw, fragment", [
+    ({"singular": ("theta",)}, "not states"),
+    ({"singular": ("phi",), "f": lambda x, p: x}, "f=None"),
+    ({"singular": ("phi",), "f_regular": None}, "give f_regular and domain"),
+    ({"f": None}, "no vector field"),
+])
+def test_singular_bad_declarations_named(kw, fragment):
+    args = {"f": None, "f_regular": lambda x, p: x, "domain": lambda x, p: x[0],
+            "singular": ()}
+    args.update(kw)
+    f = args.pop("f")
+    with pytest.raises(ModelError, match=fragment):
+        jp.Model("bad", f, ("r", "phi"), {"k": 0.5}, **args)

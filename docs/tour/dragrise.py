@@ -16,20 +16,16 @@ import jaxpursuit as jp
 jax.config.update("jax_enable_x64", True)  # jaxpursuit computes in float64
 
 
-def f(x, p):
-    """Rotating nondimensional frame (psi = omega t): r = R/a, phi, k = V/(a omega)."""
+def f_regular(x, p):
+    """Rotating nondimensional frame (psi = omega t): r = R/a, phi, k = V/(a omega). The
+    field with its singular rate multiplied by r, r phi' = cos(phi) - r (smooth at r = 0);
+    singular=("phi",) below makes the model's field phi' = cos(phi) / r - 1 from it."""
     r, phi, k = x[0], x[1], x[2]
     aw = p["a"] * p["omega"]
     cd = p["CD0"] * (1.0 + p["cM"] * (k * aw / p["a_sound"]) ** 2)
     C1 = p["Tm"] / (p["m"] * p["a"] * p["omega"] ** 2)       # thrust, nondimensional
     C2 = p["rho"] * p["a"] * p["S"] * cd / (2.0 * p["m"])     # drag, nondimensional
-    return jnp.stack([jnp.sin(phi) - k, jnp.cos(phi) / r - 1.0, p["eta"] * C1 - C2 * k**2])
-
-
-def f_regular(x, p):
-    """The same zero set with the singular component multiplied by r (smooth at r = 0)."""
-    dx = f(jnp.stack([jnp.ones_like(x[0]), x[1], x[2]]), p)
-    return dx.at[1].set(jnp.cos(x[1]) - x[0])
+    return jnp.stack([jnp.sin(phi) - k, jnp.cos(phi) - r, p["eta"] * C1 - C2 * k**2])
 
 
 def equilibrium(p):
@@ -45,14 +41,14 @@ def equilibrium(p):
 
 
 MODEL = jp.Model(
-    "dragrise", f, ("r", "phi", "k"),
+    "dragrise", None, ("r", "phi", "k"),
     {"eta": jp.Param(0.5, "-", "throttle T/Tm", lower=0.0),
      **jp.TABLE1,
      "CD0": jp.Param(0.1423, "-", "low-speed drag coefficient", lower=0.0),
      "cM": jp.Param(0.5, "-", "drag rise: CD = CD0 (1 + cM M^2)", lower=0.0),
      "a_sound": jp.Param(340.29, "m/s", "speed of sound", lower=0.0, lower_open=True)},
     domain=lambda x, p: x[0],          # pure pursuit is singular at r = 0 (engagement)
-    f_regular=f_regular,
+    f_regular=f_regular, singular=("phi",),  # the field: phi' = (cos(phi) - r) / r
     equilibrium=equilibrium,           # start points for continuation (else: guess)
     guess=(0.99, 0.01, 0.01),
     state_units=("-", "rad", "-"), time="psi",

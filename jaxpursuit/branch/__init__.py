@@ -41,7 +41,7 @@ from ._detectors import (
 from ._engine import run_batch
 from ._levels import Level, engagement_condition, parse_level
 from ._located import locate_events
-from ._newton import newton
+from ._newton import newton, residual_small, value_and_jacobian
 from ._problem import ContinuationProblem
 from ._result import (
     EVENT_KINDS,
@@ -135,7 +135,8 @@ def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
         params: parameter values (name -> value; the rest take their defaults).
         x0: the starting state: a sequence of ``model.n`` values, or a dict state name ->
             value (default: the model's closed form or guess, :func:`start_state`).
-        tol: converged when the Newton step is below ``tol (1 + |x|_inf)``.
+        tol: converged when the Newton step is below ``tol (1 + |x|_inf)`` and the
+            residual is small on the scale of each equation there (``residual_small``).
         max_iter: at most this many Newton iterations.
 
     Returns:
@@ -145,8 +146,12 @@ def find_equilibrium(model, params=None, x0=None, tol=1e-12, max_iter=50):
     model = get_model(model)
     p = model.parameters(params)
     x0 = start_state(model, p) if x0 is None else model.state_vector(x0)
-    x, conv, _ = newton(lambda x: jnp.asarray(model.f(x, p)), x0, tol, max_iter)
-    return x, conv
+    def F(x):
+        return jnp.asarray(model.f(x, p))
+
+    x, conv, _ = newton(F, x0, tol, max_iter)
+    g, J = value_and_jacobian(F, x)
+    return x, conv & residual_small(g, J, x, tol)
 
 
 def _lanes(problem: ContinuationProblem, both: bool):

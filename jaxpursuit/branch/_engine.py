@@ -33,7 +33,7 @@ from ..stability import UNDEFINED
 from ._context import _Ctx, _null_vector
 from ._detect import _events, _refine
 from ._detectors import C_BP, C_FOLD, C_LEV
-from ._newton import newton, value_and_jacobian
+from ._newton import newton, residual_small, value_and_jacobian
 from ._problem import ContinuationProblem
 from ._result import (
     BOUNDARY,
@@ -120,7 +120,8 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
     flip = jnp.where(jnp.abs(t_s[n]) > 1e-10, t_s[n] * want < 0, t_s[big] * dir_sign < 0)
     t_s = jnp.where(flip, -t_s, t_s)
     bp_s = det(jnp.concatenate([A0, t_s[None, :]], axis=0))
-    start_ok = conv0 & jnp.all(jnp.isfinite(t_s))
+    start_ok = conv0 & jnp.all(jnp.isfinite(t_s)) & residual_small(F0, A0, u_s,
+                                                                    st.newton_tol)
     if not prob.through_singular:
         start_ok = start_ok & (ctx.domain(u_s) >= st.boundary)
     lam_s, nu_s, ty_s, tv_s = ctx.point(u_s, t_s, A0, bp_s)

@@ -17,6 +17,16 @@ def value_and_jacobian(G, v):
     return val, jac
 
 
+def residual_small(g, J, v, tol):
+    """Whether the residual ``g = G(v)`` is small on the scale of each equation near ``v``:
+    ``|g_i| <= sqrt(tol) (1 + sum_j |J_ij| |v_j|)``. Newton's step test is relative to
+    ``|v|_inf``, so at a far-away iterate (a state of size 1e26, where no equilibrium is) a
+    step of order one passes it while the residual is of order one; a start point from
+    nowhere near the branch is checked with this too."""
+    scale = 1.0 + jnp.abs(J) @ jnp.abs(v)
+    return jnp.all(jnp.abs(g) <= jnp.sqrt(tol) * scale)
+
+
 def newton(G, v0, tol, max_iter):
     """Solve ``G(v) = 0`` for square ``G`` by Newton's method.
 

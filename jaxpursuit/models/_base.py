@@ -139,6 +139,32 @@ def _traced_once(fn: Callable | None) -> Callable | None:
     return jax.jit(fn)
 
 
+def _field(name, f, f_regular, domain, states, singular) -> Callable:
+    """The vector field: ``f`` as given, or (``singular=``) ``f_regular`` with the rates of
+    the ``singular`` states divided by ``domain``."""
+    if not singular:
+        if f is None:
+            raise ModelError(f"model {name!r} has no vector field: give f (or f_regular "
+                             "with domain and singular=, the states whose rate has the "
+                             "factor 1/domain)")
+        return f
+    unknown = [s for s in singular if s not in states]
+    if unknown:
+        raise ModelError(f"model {name!r}: singular= names {unknown}, which are not states; "
+                         f"its states are: {', '.join(states)}")
+    if f is not None or f_regular is None or domain is None:
+        raise ModelError(
+            f"model {name!r}: singular={tuple(singular)} derives f from f_regular and "
+            "domain; give f_regular and domain, and f=None (or drop singular= and give f)")
+    divided = tuple(s in singular for s in states)
+
+    def f_derived(x, p):
+        g, d = f_regular(x, p), domain(x, p)
+        return jnp.stack([g[i] / d if div else g[i] for i, div in enumerate(divided)])
+
+    return f_derived
+
+
 def _is_concrete(value) -> bool:
     return not isinstance(value, jax.core.Tracer)
 
@@ -149,7 +175,8 @@ class Model:
     Arguments:
         name: short name used on the command line (``paper3d``).
         f: the vector field, a pure JAX function ``f(x, p) -> dx`` of the state vector ``x``
-            (shape ``(n,)``) and the parameter dictionary ``p`` (name -> float64 scalar).
+            (shape ``(n,)``) and the parameter dictionary ``p`` (name -> float64 scalar);
+            ``None`` with ``singular=``, where it is derived from ``f_regular``.
         states: the state names, in the order of ``x``.
         params: parameter name -> :class:`Param` (or a plain default value).
         domain: optional ``domain(x, p) -> scalar``, positive where ``f`` is defined
@@ -158,6 +185,14 @@ class Model:
             ``domain > 0`` and smooth across ``domain = 0`` (for pure pursuit: the singular
             component multiplied by ``r``). Used by ``through_singular`` continuation and
             to refine the end point at the singular boundary.
+        singular: the states whose rate is singular through one factor ``1 / domain``
+            (``("phi",)`` for pure pursuit: ``phi' = cos(phi) / r - 1``). Give
+            ``f_regular`` (the field with those rates multiplied by ``domain``, smooth
+            across ``domain = 0``) and ``domain``, and no ``f``: the field is derived,
+            ``f = f_regular`` with those components divided by ``domain``, so the two
+            forms cannot disagree. A model whose regular form is more than such a factor
+            (``aero3d``: the turn rate elsewhere in the field takes its value on the zero
+            set) gives both ``f`` and ``f_regular``.
         equilibrium: optional closed form ``equilibrium(p) -> x`` of one equilibrium, used
             to start continuation; it may return NaN where none exists.
         guess: a default initial guess for Newton when there is no closed form.
@@ -189,12 +224,13 @@ class Model:
     def __init__(
         self,
         name: str,
-        f: Callable,
+        f: Callable | None,
         states: tuple[str, ...],
         params: Mapping[str, Param | float],
         *,
         domain: Callable | None = None,
         f_regular: Callable | None = None,
+        singular: tuple[str, ...] = (),
         equilibrium: Callable | None = None,
         guess: tuple[float, ...] | None = None,
         state_units: tuple[str, ...] | None = None,
@@ -212,6 +248,8 @@ class Model:
         if len(set(states)) != len(states):
             raise ModelError(f"state names must be unique, got {states}")
         self.name = name
+        self.singular = tuple(singular)
+        f = _field(name, f, f_regular, domain, tuple(states), self.singular)
         # the user's functions, as given (fingerprints hash their jaxprs and constants)
         self._given = {"f": f, "f_regular": f_regular, "domain": domain,
                        **{f"constraint:{c}": fn for c, fn in (constraints or {}).items()}}
@@ -308,6 +346,7 @@ class Model:
         out["params"] = _sha(repr([(k, v.unit, v.lower, v.upper, v.lower_open, v.upper_open)
                                    for k, v in self.params.items()]))
         out["structure"] = _sha(repr((self.states, self.guess, self.levels, self.time,
+                                      self.singular,
                                       sorted(self.periodic.items()),
                                       sorted((k, sorted(v.items()))
                                              for k, v in self.parameter_sets.items()))))

@@ -46,12 +46,6 @@ def deviated_equilibria(k, delta):
     return tuple(out)
 
 
-def _f_dev(x, p):
-    r, phi = x[0], x[1]
-    k, d = p["k"], p["delta"]
-    return jnp.stack([jnp.sin(phi) - k * jnp.cos(d), (jnp.cos(phi) - k * jnp.sin(d)) / r - 1.0])
-
-
 def _f_dev_regular(x, p):
     r, phi = x[0], x[1]
     k, d = p["k"], p["delta"]
@@ -65,13 +59,14 @@ def _eq_dev(p):
 
 deviated = Model(
     "deviated",
-    _f_dev,
+    None,
     ("r", "phi"),
     {"k": Param(0.5, "-", "speed ratio V/(a omega)"),
      "delta": Param(-0.3, "rad", "lead angle of the heading off the line of sight",
                     lower=-math.pi, upper=math.pi)},
     domain=lambda x, p: x[0],
     f_regular=_f_dev_regular,
+    singular=("phi",),
     equilibrium=_eq_dev,
     guess=(0.9, 0.4),
     state_units=("-", "rad"),
@@ -84,13 +79,6 @@ deviated = Model(
 )
 
 
-def _f_pn(x, p):
-    r, phi, eps = x[0], x[1], x[2]
-    k = p["k"]
-    lam = (jnp.cos(phi) - k * jnp.sin(eps)) / r
-    return jnp.stack([jnp.sin(phi) - k * jnp.cos(eps), lam - 1.0, (p["N"] - 1.0) * lam])
-
-
 def _f_pn_regular(x, p):
     r, phi, eps = x[0], x[1], x[2]
     k = p["k"]
@@ -100,12 +88,13 @@ def _f_pn_regular(x, p):
 
 pronav = Model(
     "pronav",
-    _f_pn,
+    None,
     ("r", "phi", "eps"),
     {"k": Param(0.8, "-", "speed ratio V/(a omega)"),
      "N": Param(3.0, "-", "navigation constant: chi_dot = N gamma_dot")},
     domain=lambda x, p: x[0],
     f_regular=_f_pn_regular,
+    singular=("phi", "eps"),
     guess=(1.0, 0.0, 0.0),
     state_units=("-", "rad", "rad"),
     time="psi",

@@ -56,11 +56,6 @@ def constants(p=None) -> dict:
 
 
 # --- 2-D kinematic model (Eq. 3 & 5) -------------------------------------------------------
-def _f2d(x, p):
-    r, phi = x[0], x[1]
-    return jnp.stack([jnp.sin(phi) - p["k"], jnp.cos(phi) / r - 1.0])
-
-
 def _f2d_regular(x, p):
     r, phi = x[0], x[1]
     return jnp.stack([jnp.sin(phi) - p["k"], jnp.cos(phi) - r])
@@ -73,11 +68,12 @@ def _eq2d(p):
 
 paper2d = Model(
     "paper2d",
-    _f2d,
+    None,
     ("r", "phi"),
     {"k": Param(0.5, "-", "speed ratio V/(a omega)")},
     domain=lambda x, p: x[0],
     f_regular=_f2d_regular,
+    singular=("phi",),
     equilibrium=_eq2d,
     guess=(0.9, 0.5),
     state_units=("-", "rad"),
@@ -90,14 +86,6 @@ paper2d = Model(
 
 
 # --- 3-D model with speed dynamics (Eq. 13) ------------------------------------------------
-def _f3d(x, p):
-    r, phi, k = x[0], x[1], x[2]
-    c = constants(p)
-    return jnp.stack(
-        [jnp.sin(phi) - k, jnp.cos(phi) / r - 1.0, p["eta"] * c["C1"] - c["C2"] * k**2]
-    )
-
-
 def _f3d_regular(x, p):
     r, phi, k = x[0], x[1], x[2]
     c = constants(p)
@@ -112,11 +100,12 @@ def _eq3d(p):
 
 paper3d = Model(
     "paper3d",
-    _f3d,
+    None,
     ("r", "phi", "k"),
     {"eta": _ETA, **TABLE1},
     domain=lambda x, p: x[0],
     f_regular=_f3d_regular,
+    singular=("phi",),
     equilibrium=_eq3d,
     guess=(0.7, 0.7, 0.7),
     state_units=("-", "rad", "-"),
@@ -130,12 +119,6 @@ paper3d = Model(
 
 
 # --- real-time (dimensional) forms ---------------------------------------------------------
-def _f2d_rt(x, p):
-    R, phi = x[0], x[1]
-    aw = p["a"] * p["omega"]
-    return jnp.stack([aw * jnp.sin(phi) - p["k"] * aw, aw * jnp.cos(phi) / R - p["omega"]])
-
-
 def _f2d_rt_regular(x, p):
     R, phi = x[0], x[1]
     aw = p["a"] * p["omega"]
@@ -149,11 +132,12 @@ def _eq2d_rt(p):
 
 paper2d_rt = Model(
     "paper2d_rt",
-    _f2d_rt,
+    None,
     ("R", "phi"),
     {"k": Param(0.5, "-", "speed ratio V/(a omega)"), "a": TABLE1["a"], "omega": TABLE1["omega"]},
     domain=lambda x, p: x[0],
     f_regular=_f2d_rt_regular,
+    singular=("phi",),
     equilibrium=_eq2d_rt,
     guess=(90.0, 0.5),
     state_units=("m", "rad"),
@@ -163,19 +147,6 @@ paper2d_rt = Model(
     periodic={"phi": 2 * math.pi},
     check=False,  # its shapes are checked by the tests
 )
-
-
-def _f3d_rt(x, p):
-    R, phi, V = x[0], x[1], x[2]
-    aw = p["a"] * p["omega"]
-    drag = 0.5 * p["rho"] * V**2 * p["S"] * p["CD"]
-    return jnp.stack(
-        [
-            aw * jnp.sin(phi) - V,
-            aw * jnp.cos(phi) / R - p["omega"],
-            (p["eta"] * p["Tm"] - drag) / p["m"],
-        ]
-    )
 
 
 def _f3d_rt_regular(x, p):
@@ -199,11 +170,12 @@ def _eq3d_rt(p):
 
 paper3d_rt = Model(
     "paper3d_rt",
-    _f3d_rt,
+    None,
     ("R", "phi", "V"),
     {"eta": _ETA, **TABLE1},
     domain=lambda x, p: x[0],
     f_regular=_f3d_rt_regular,
+    singular=("phi",),
     equilibrium=_eq3d_rt,
     guess=(70.0, 0.7, 70.0),
     state_units=("m", "rad", "m/s"),
