@@ -1,10 +1,11 @@
 """Grids over parameters, chunking, device sharding and the chunk checkpoint store.
 
-One mechanism under both continuation sweeps and ensembles: a function of a chunk of
-lanes (a dict of 1-D arrays of equal length) is run over all lanes of a grid, chunk by
-chunk, each chunk padded to the same size (one compilation), sharded over the available
-devices, and written to a checkpoint directory as soon as it is done, so a killed run
-resumes where it stopped.
+One mechanism under continuation sweeps, cycle sweeps, capture maps, ensembles and the
+aircraft's engagement points: a function of a chunk of lanes (a dict of arrays whose first
+axis is the lanes) is run over all lanes of a grid, chunk by chunk, each chunk padded to
+the same size (one compilation), spread over the local devices and, on a CPU, over threads
+(one core each), and written to a checkpoint directory as soon as it is done, so a killed
+run resumes where it stopped.
 
 Several processes (``jax.distributed``, see :mod:`jaxpursuit.batch._distributed` and
 :mod:`jaxpursuit.batch.launch`) share one run: each takes groups of chunks from the
@@ -17,8 +18,11 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 
 import jax
 import numpy as np
@@ -37,9 +41,9 @@ from ._store import (
     missing_chunks,
 )
 
-__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "GridError", "IncompleteRun",
-           "initialize", "is_main_process", "missing_chunks", "StoreError", "StoreLocked",
-           "CorruptChunk", "break_lock"]
+__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "default_workers", "GridError",
+           "IncompleteRun", "initialize", "is_main_process", "missing_chunks", "StoreError",
+           "StoreLocked", "CorruptChunk", "break_lock"]
 
 
 def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:
@@ -155,17 +159,34 @@ def _ranges(ids: list[int]) -> str:
     return ", ".join(out)
 
 
+def default_workers() -> int:
+    """Chunks computed at once on one device: the usable CPU cores on a CPU backend (XLA
+    runs one compiled call of these loops on one core); 1 on an accelerator, and in each
+    process of a multi-process run (local processes share the cores; on CPU hosts of a
+    cluster give ``workers`` / ``--threads`` explicitly)."""
+    if jax.default_backend() != "cpu" or _dist.process_count() > 1:
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
                 store: ChunkStore | None = None, progress: bool | Callable = True,
-                label: str = "sweep", jit: bool = True) -> dict[str, np.ndarray] | None:
+                label: str = "sweep", jit: bool = True, workers: int = 1,
+                unit: str = "points", local: bool = False,
+                fixed: bool = False) -> dict[str, np.ndarray] | None:
     """Run ``fn`` over all lanes of ``inputs`` in chunks of ``chunk`` lanes.
 
     The lanes are cut into chunks of ``chunk`` lanes (the last padded with copies of its
     last lane, so every call has one shape). With ``D`` local devices, ``D`` chunks run at
-    once, one per device (each the same single-device program, dispatched asynchronously):
-    each device computes exactly the chunk a single device would, so results do not depend
-    on the device count (bit for bit), and checkpoints are
-    per chunk, so a run may resume on another number of devices or processes.
+    once, one per device (each the same single-device program, dispatched asynchronously),
+    and ``workers`` chunks at once on each device, in threads (a compiled call releases
+    the GIL; on a CPU backend each thread keeps one core busy). Every chunk is computed
+    exactly as it would be alone, so results do not depend on the device or worker count
+    (bit for bit), and checkpoints are per chunk, so a run may resume on another number of
+    devices or processes.
 
     Several processes (``jax.distributed`` initialized, see
     :mod:`jaxpursuit.batch._distributed`): every process calls this with the same
@@ -178,9 +199,10 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     processes computes only the missing chunks.
 
     Arguments:
-        fn: ``fn(dict of (chunk,) arrays) -> dict of (chunk, ...) arrays``; it must treat
-            lanes independently. Jitted once.
-        inputs: name -> 1-D array, all of the same length (the lanes).
+        fn: ``fn(dict of (chunk, ...) arrays) -> dict of (chunk, ...) arrays``; it must
+            treat lanes independently. Jitted once.
+        inputs: name -> array whose first axis is the lanes (the same length ``N`` for
+            all).
         chunk: lanes per chunk (memory bound).
         store: a :class:`ChunkStore` to checkpoint into and resume from.
         progress: print a line per group of chunks to stderr, or a callable
@@ -189,6 +211,14 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
             lanes this process has taken, ``n`` and ``total`` are the whole run's).
         label: the prefix of the progress lines.
         jit: compile ``fn`` (``False`` for a function that compiles its own kernels).
+        workers: chunks computed at once on each device, in threads (see
+            :func:`default_workers`); each holds its chunk's memory.
+        unit: what a lane is called in the progress lines.
+        fixed: every call has ``chunk`` lanes, also when there are fewer in all (padded):
+            one compiled program for runs of any size; by default a run of ``N < chunk``
+            lanes is one chunk of ``N``.
+        local: compute every chunk in this process, also when it is one of several (for
+            a step inside a larger run: an ensemble of one chunk of a capture map).
 
     Returns:
         name -> array over all lanes, in input order (``None`` on processes other than 0).
@@ -197,21 +227,25 @@ def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,
     N = len(next(iter(inputs.values())))
     if chunk < 1:
         raise GridError(f"--chunk must be at least 1, got {chunk}")
+    if int(workers) < 1:
+        raise GridError(f"workers must be at least 1, got {workers}")
     if N == 0:
         raise GridError("the grid has no points: give every axis at least one value")
-    nproc, rank = _dist.process_count(), _dist.process_index()
+    nproc, rank = (1, 0) if local else (_dist.process_count(), _dist.process_index())
     if nproc > 1 and store is None:
         raise GridError(f"a run on {nproc} processes needs a checkpoint store that all of "
                         "them see (give out=... / --out on a shared file system)")
     devices, ndev = _devices()
-    c = min(int(chunk), N)
+    c = int(chunk) if fixed else min(int(chunk), N)
     n_chunks = int(math.ceil(N / c))
-    n_groups = int(math.ceil(n_chunks / ndev))
+    per_group = ndev * max(1, min(int(workers), n_chunks))
+    n_groups = int(math.ceil(n_chunks / per_group))
     # the inputs are valid: only now is the store created (locked, its chunks verified)
     parts = _open_store(store, n_chunks, N, c, nproc, rank) if store is not None else {}
     try:
-        return _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store,
-                    parts, progress, label, jit, nproc, rank)
+        with ThreadPoolExecutor(per_group) if per_group > 1 else nullcontext() as pool:
+            return _run(fn, inputs, names, N, c, n_chunks, n_groups, per_group, devices,
+                        pool, store, parts, progress, label, unit, jit, nproc, rank)
     except BaseException:
         if store is not None and rank == 0:
             store.abort()  # the lock back; no directory left when it holds no chunk
@@ -243,9 +277,31 @@ def _open_store(store: ChunkStore, n_chunks: int, N: int, c: int, nproc: int,
     return {}
 
 
-def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, parts,
-         progress, label, jit, nproc, rank):
-    claim = _dist.claimer(n_chunks, ndev, nproc, rank)
+def _compute(jfn, inputs, names, N, c, todo, devices, pool):
+    """The chunks ``todo``: one call each, chunk ``j`` of the group on local device
+    ``j % D``, all of them at once (asynchronous dispatch, and ``pool``'s threads where
+    there are several workers). The last chunk is padded by repeating its last lane; the
+    results come back without the padding, as NumPy arrays, in the order of ``todo``."""
+    def one(j, i):
+        idx = np.minimum(np.arange(i * c, (i + 1) * c), min((i + 1) * c, N) - 1)
+        args = {k: np.asarray(inputs[k])[idx] for k in names}
+        if devices is not None:
+            args = jax.device_put(args, devices[j % len(devices)])
+        return jfn(args)
+
+    def fetch(i, res):
+        res = {k: np.asarray(v) for k, v in jax.block_until_ready(res).items()}
+        return {k: v[: min((i + 1) * c, N) - i * c] for k, v in res.items()}
+
+    if pool is None:
+        pending = [(i, one(j, i)) for j, i in enumerate(todo)]
+        return [fetch(i, res) for i, res in pending]
+    return list(pool.map(lambda ji: fetch(ji[1], one(*ji)), enumerate(todo)))
+
+
+def _run(fn, inputs, names, N, c, n_chunks, n_groups, per_group, devices, pool, store,
+         parts, progress, label, unit, jit, nproc, rank):
+    claim = _dist.claimer(n_chunks, per_group, nproc, rank)
     keep = rank == 0 or store is None  # only process 0 returns the lanes
     if not keep:
         parts = {}
@@ -253,33 +309,18 @@ def _run(fn, inputs, names, N, c, n_chunks, n_groups, devices, ndev, store, part
     jfn = _jit(fn) if jit else fn
     t0 = time.perf_counter()
     # the first group includes the compilation: rates are measured after it
-    bar = Progress(tag, N, enabled=bool(progress) and not callable(progress))
+    bar = Progress(tag, N, unit=unit, enabled=bool(progress) and not callable(progress))
     g = done = 0
     while (ids := claim()) is not None:
         real = [i for i in ids if i < n_chunks]
         todo = [i for i in real if i not in parts and (store is None or not store.has(i))]
-        if todo:
-            # one chunk per local device, each the same single-device program (dispatched
-            # asynchronously, so the devices run at once): a chunk's result does not depend
-            # on the device count, bit for bit. The last chunk is padded by repeating its
-            # last lane.
-            pending = []
-            for j, i in enumerate(todo):
-                idx = np.minimum(np.arange(i * c, (i + 1) * c), min((i + 1) * c, N) - 1)
-                args = {k: np.asarray(inputs[k])[idx] for k in names}
-                if devices is not None:
-                    args = jax.device_put(args, devices[j % len(devices)])
-                pending.append((i, jfn(args)))
-            for i, res in pending:
-                res = {k: np.asarray(v) for k, v in jax.block_until_ready(res).items()}
-                hi = min((i + 1) * c, N)
-                out = {k: v[: hi - i * c] for k, v in res.items()}
-                if store is not None:
-                    store.save(i, out)
-                if keep:
-                    parts[i] = out
+        for i, out in zip(todo, _compute(jfn, inputs, names, N, c, todo, devices, pool)):
+            if store is not None:
+                store.save(i, out)
+            if keep:
+                parts[i] = out
         done = done + sum(min((i + 1) * c, N) - i * c for i in real) if nproc > 1 \
-            else min((g + 1) * ndev * c, N)
+            else min((g + 1) * per_group * c, N)
         el = time.perf_counter() - t0
         if callable(progress):
             progress(g, n_groups, done, N, el)

@@ -72,6 +72,8 @@ def cmd_sweep(args) -> int:
                          f" got {args.available:g}")
     if args.chunk < 1:
         raise ParseError(f"--chunk must be at least 1, got {args.chunk}")
+    if args.threads is not None and args.threads < 1:
+        raise ParseError(f"--threads must be at least 1, got {args.threads}")
     model = get_model(args.model)
     sets = parse_sets(args.set, model, args.param_set)
     logs = [s.strip() for s in (args.log or "").split(",") if s.strip()]
@@ -104,7 +106,8 @@ def cmd_sweep(args) -> int:
     try:
         ds = sweep(model, args.param, args.start, args.stop, axes, params=sets, log=logs,
                    record=record, chunk=args.chunk, out=args.out, resume=args.resume,
-                   available=args.available, engage=args.engage, method=method)
+                   available=args.available, engage=args.engage, method=method,
+                   workers=args.threads)
     except IncompleteRun as e:  # another process died or timed out: say what is missing
         print(f"error: {e}", file=sys.stderr)
         return 3
@@ -193,6 +196,10 @@ def register(sub) -> None:
                    help="engagement event: 'level:k=1' (default: the model's first level) "
                    "or 'boundary'")
     s.add_argument("--chunk", type=int, default=4096, help="grid points per batch (4096)")
+    s.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="batches computed at once, one core each (default: the CPU cores; 1 "
+                   "on a GPU and in each process of --processes); the answers do not depend "
+                   "on it")
     s.add_argument("--out", required=True, help="netCDF output (checkpoints in OUT.chunks/)")
     s.add_argument("--resume", action="store_true", help="continue a killed sweep")
     s.add_argument("--method", choices=("branch", "seeded"), default="branch",

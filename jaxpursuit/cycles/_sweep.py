@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..batch import ChunkStore, Grid, GridError, run_chunked
+from ..batch import ChunkStore, Grid, GridError, default_workers, run_chunked
 from ..branch import EVENT_KINDS, STATUS, Settings, continuation_batch
 from ..models import ModelError, get_model
 from ._flow import check_method, flow
@@ -36,7 +36,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
                  steps: int = 200, segments: int = 1, method: str = "rk8",
                  period_doubling: bool | None = None, bounds=None,
                  settings: Settings | None = None, chunk: int = 256, out=None,
-                 resume: bool = False, progress=True):
+                 resume: bool = False, progress=True, workers: int | None = None):
     """At every point of ``grid``, the family of cycles from ``guess(point)`` continued in
     ``param`` towards ``stop``, and its quantities as a dataset over the grid.
 
@@ -64,6 +64,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         resume: continue a killed run from its checkpoints.
         progress: a line per chunk on stderr (or a callable, see
             :func:`jaxpursuit.batch.run_chunked`).
+        workers: chunks computed at once, in threads (default
+            :func:`jaxpursuit.batch.default_workers`); the answers do not depend on it.
 
     Returns:
         an ``xarray.Dataset`` over the grid with ``status`` (the engine's status of each
@@ -189,7 +191,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         meta["model_fingerprint"] = model.fingerprint()
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
     res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress,
-                      label="cycles", jit=True)
+                      label="cycles", jit=True,
+                      workers=default_workers() if workers is None else int(workers))
     if res is None:  # one of several processes, not the first
         return None
     shape, dims = grid.shape, tuple(grid.names)

@@ -135,6 +135,7 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
     import jax
     import jax.numpy as jnp
 
+    from ..batch import run_chunked
     from ..branch import K_BOUNDARY, Settings, continuation_batch
 
     model = aero.aero3d
@@ -149,15 +150,14 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
     fixed = {**aero.PARAMETER_SETS[set_name], **(params or {})}
     model.parameters({**fixed, "a": a, "omega": omega})  # checks names and ranges
     base = Settings(max_steps=256, max_events=16)
-    out = {"eta_min": [], "x": [], "status": [], "branches": []}
-    out.update({f"margin_{c}": [] for c in model.constraints})
-    for i0 in range(0, n, batch):
-        idx = np.minimum(np.arange(i0, i0 + batch), n - 1)
-        p = model.parameters({**fixed, "a": a[idx], "omega": omega[idx]})
+    treedef = {}  # the structure of a batch's Branch, for the lanes' branches
+
+    def lanes_fn(c):
+        p = model.parameters({**fixed, "a": c["a"], "omega": c["omega"]})
         p.pop("eta")
         P = {k: jnp.broadcast_to(v, (batch,)) for k, v in p.items()}
-        st = eqx.tree_at(lambda s: s.ds_max, base, jnp.asarray(dsm[idx]))  # per lane
-        B = continuation_batch(_problem(), jnp.asarray(start[idx]), jnp.asarray(stop[idx]),
+        st = eqx.tree_at(lambda s: s.ds_max, base, jnp.asarray(c["ds_max"]))  # per lane
+        B = continuation_batch(_problem(), jnp.asarray(c["start"]), jnp.asarray(c["stop"]),
                                params=P, settings=st)
         kinds = np.asarray(B.events.kind)
         m = kinds == K_BOUNDARY  # the singular boundary: the engagement k = 1, r = 0
@@ -166,22 +166,23 @@ def engagement(a, omega, set_name: str = "F18-SA", *, start=None, stop=None, ds_
         rows = np.arange(batch)
         eta = np.where(has, np.asarray(B.events.param)[rows, j], np.nan)
         x = np.where(has[:, None], np.asarray(B.events.x)[rows, j], np.nan)
-        take = slice(0, min(batch, n - i0))
-        out["eta_min"].append(eta[take])
-        out["x"].append(x[take])
-        out["status"].append(np.asarray(B.status)[take])
-        for c, fn in model.constraints.items():
-            q = {k: np.asarray(v) for k, v in P.items()}
-            q["eta"] = eta
-            mg = np.asarray(jax.vmap(fn)(jnp.asarray(x), {k: jnp.asarray(v) for k, v in
-                                                            q.items()}))
-            out[f"margin_{c}"].append(mg[take])
+        res = {"eta_min": eta, "x": x, "status": np.asarray(B.status)}
+        q = {k: jnp.asarray(v) for k, v in P.items()} | {"eta": jnp.asarray(eta)}
+        for name, fn in model.constraints.items():
+            res[f"margin_{name}"] = np.asarray(jax.vmap(fn)(jnp.asarray(x), q))
         if branches:
-            out["branches"] += [jax.tree.map(lambda z, r=r: z[r], B)
-                                for r in range(take.stop)]
-    res = {k: np.concatenate(v) for k, v in out.items() if k != "branches"}
+            leaves, treedef["branch"] = jax.tree.flatten(B)
+            res.update({f"branch{i}": np.asarray(v) for i, v in enumerate(leaves)})
+        return res
+
+    res = run_chunked(lanes_fn, {"a": a, "omega": omega, "start": start, "stop": stop,
+                                 "ds_max": dsm}, batch, progress=False, jit=False, local=True,
+                     fixed=True)
     if branches:
-        res["branches"] = out["branches"]
+        tree = treedef["branch"]
+        leaves = [res.pop(f"branch{i}") for i in range(tree.num_leaves)]
+        res["branches"] = [jax.tree.unflatten(tree, [jnp.asarray(v[r]) for v in leaves])
+                           for r in range(n)]
     return res
 
 

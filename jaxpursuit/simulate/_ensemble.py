@@ -4,10 +4,7 @@ problems), with events, parameter schedules and per-lane status and statistics."
 
 from __future__ import annotations
 
-import os
-import threading
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import diffrax
 import equinox as eqx
@@ -18,7 +15,7 @@ from jaxtyping import Array
 
 from .. import _status, _tables
 from .._compile import filter_jit
-from .._progress import Progress
+from ..batch import default_workers, run_chunked
 from ..models import Model, ModelError, get_model
 from ._events import (
     CAPTURED,
@@ -75,16 +72,6 @@ def get_solver(solver) -> diffrax.AbstractSolver:
         raise ModelError(f"solver must be a name ({', '.join(SOLVERS)}) or a diffrax solver "
                          f"instance such as diffrax.Tsit5(), got {solver!r}")
     return solver
-
-
-def default_workers() -> int:
-    """Threads for an ensemble: the usable CPU cores on a CPU backend, else 1."""
-    if jax.default_backend() != "cpu":
-        return 1
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def default_lanes(chunk: int) -> int:
@@ -459,37 +446,30 @@ def ensemble(
     q = (p, schedules)
     q_batched = ({k: v.ndim == 1 for k, v in p.items()},
                  {k: jax.tree.map(lambda _, b=s.batched: b, s) for k, s in schedules.items()})
-    scal = [jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol)]
-    t0_, t1_, rtol_, atol_, rt_ = scal
+    t0_, t1_, rtol_, atol_, rt_ = (jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol))
+    # the lanes: the initial states and every batched leaf of (params, schedules); the rest
+    # is shared by all lanes. A lane index tells each chunk how many of its lanes are real
+    # (the padding repeats the last one), so padded lanes are never integrated.
+    leaves, tree = jax.tree.flatten(q)
+    flags = jax.tree.leaves(q_batched)
+    lanes_in = {"x": np.asarray(x), "lane": np.arange(N)}
+    lanes_in.update({f"q{i}": np.asarray(v) for i, (v, b) in enumerate(zip(leaves, flags)) if b})
 
-    def solve_chunk(start):
-        stop = min(start + chunk, N)
-        qc = jax.tree.map(lambda a, b: _pad(a[start:stop], chunk) if b else a,
-                          q, q_batched)
-        out = _solve(cfg, qc, q_batched, _pad(x[start:stop], chunk), consts,
-                     jnp.int32(stop - start), t0_, t1_, ts, rtol_, atol_, rt_)
-        out = jax.block_until_ready(out)
-        work = int(out.pop("work"))
-        with lock:
-            done[0] += stop - start
-            bar.update(done[0])
-        return jax.tree.map(lambda a: a[: stop - start], out), work
+    def solve_chunk(c):
+        qc = jax.tree.unflatten(tree, [c[f"q{i}"] if b else v
+                                       for i, (v, b) in enumerate(zip(leaves, flags))])
+        n_valid = jnp.int32(c["lane"][-1] - c["lane"][0] + 1)
+        out = _solve(cfg, qc, q_batched, jnp.asarray(c["x"]), consts, n_valid, t0_, t1_, ts,
+                     rtol_, atol_, rt_)
+        # the chunk's lane-steps, on its first lane (never padding)
+        out["work"] = jnp.zeros(c["x"].shape[0], jnp.int64).at[0].set(out["work"])
+        return out
 
-    bar = Progress(f"ensemble {model.name}", N, unit="trajectories", enabled=progress)
-    lock, done = threading.Lock(), [0]
-
-    starts = range(0, N, chunk)
-    if workers > 1 and len(starts) > 1:
-        # XLA runs one solve on one core; chunks in threads use the others (the compiled
-        # call releases the GIL)
-        with ThreadPoolExecutor(min(workers, len(starts))) as pool:
-            parts = list(pool.map(solve_chunk, starts))
-    else:
-        parts = [solve_chunk(s) for s in starts]
-    bar.close()
-    work = sum(w for _, w in parts)
-    parts = [o for o, _ in parts]
-    out = parts[0] if len(parts) == 1 else jax.tree.map(lambda *a: jnp.concatenate(a), *parts)
+    out = run_chunked(solve_chunk, lanes_in, chunk, progress=bool(progress),
+                      label=f"ensemble {model.name}", jit=False, workers=workers,
+                      unit="trajectories", local=True)
+    out = {k: jnp.asarray(v) for k, v in out.items()}
+    work = int(np.sum(np.asarray(out.pop("work"))))
     return Ensemble(
         ts=ts if save else jnp.zeros((0,)),
         ys=out["ys"] if save else jnp.zeros((N, 0, model.n)),

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._compile import filter_jit
-from ..batch import ChunkStore, Grid, GridError, run_chunked
+from ..batch import ChunkStore, Grid, GridError, default_workers, run_chunked
 from ..branch import (
     K_BOUNDARY,
     K_LEVEL,
@@ -125,7 +125,7 @@ def _start_expr(model, text: str, fixed: dict, pts: dict):
 
 
 def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, factor, lower,
-                   lanes):
+                   lanes, workers):
     """Lanes that could not start (no equilibrium at the start value: with ``start <
     stop`` the answer may lie below it, e.g. a pursuer already faster than a slow target)
     are continued once more from ``start * factor``; their results replace the failed
@@ -147,12 +147,11 @@ def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, fac
     # padded to ``lanes`` (the sweep's chunk, or its grid where smaller; repeating the
     # last lane): one compiled program for every restart of the sweep, whatever the
     # number of failed lanes
-    m, c = len(failed), min(chunk, lanes)
-    pad = np.concatenate([np.arange(m), np.full(max(c - m, 0), m - 1)])
-    redo = run_chunked(again, {**{k: v[failed][pad] for k, v in pts.items()},
-                               _START: lo[pad]}, c, progress=False, jit=False)
+    redo = run_chunked(again, {**{k: v[failed] for k, v in pts.items()}, _START: lo},
+                       min(chunk, lanes), progress=False, jit=False, fixed=True,
+                       workers=workers)
     for k, v in redo.items():
-        res[k][failed] = v[:m]
+        res[k][failed] = v
     starts = starts.copy()
     starts[failed] = lo
     return starts
@@ -162,7 +161,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
           record=None, engage: str | None = None, available: float = 1.0,
           chunk: int = 4096, out=None, resume: bool = False, progress=True,
           settings: Settings | None = None, through_singular: bool = False,
-          restart: float | None = 1e-3, method="branch"):
+          restart: float | None = 1e-3, method="branch", workers: int | None = None):
     """Continue ``param`` from ``start`` to ``stop`` at every point of ``grid``.
 
     Arguments:
@@ -201,6 +200,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
             a branch wherever that fails; the same answers to the refinement tolerance,
             see :mod:`jaxpursuit.sweeps._methods`). The variable ``method`` says which
             each point got.
+        workers: chunks computed at once, in threads (default
+            :func:`jaxpursuit.batch.default_workers`: the CPU cores on a CPU backend, 1 on
+            an accelerator); the answers do not depend on it, bit for bit.
 
     Returns:
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
@@ -213,6 +215,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
 
     model = get_model(model)
     model.check_name(param)
+    workers = default_workers() if workers is None else workers
+    if not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise GridError(f"workers must be a whole number >= 1, got {workers!r}")
     method = as_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = dict(params or {})
@@ -298,7 +303,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         def restart_fn(r, lanes):
             return _restart_below(static, r, {k: v[lanes] for k, v in pts.items()},
                                   starts[lanes], stop_f, fixed_a, settings, chunk, restart,
-                                  model.params[param].lower, grid.size)
+                                  model.params[param].lower, grid.size, workers)
 
         def located_fn(vals):
             vals = dict(vals)
@@ -306,14 +311,16 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
             return located_chunk(static, vals, fixed_a, s0, stop_a, settings)
 
         res, starts, how = seeded_run(method, model, chunk_fn, located_fn, inputs, starts,
-                                      grid.shape, chunk, progress, restart_fn, rec)
+                                      grid.shape, chunk, progress, restart_fn, rec, workers)
     else:
         store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
-        res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False)
+        res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False,
+                          workers=workers)
         if res is None:  # one of several processes, not the first: process 0 writes it
             return None
         starts = _restart_below(static, res, pts, starts, stop_f, fixed_a, settings,
-                                chunk, restart, model.params[param].lower, grid.size)
+                                chunk, restart, model.params[param].lower, grid.size,
+                                workers)
         how = np.zeros(grid.size, np.int8)
         stride = 1
 

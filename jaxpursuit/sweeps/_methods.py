@@ -108,7 +108,7 @@ def _key(res, starts_used, starts, rec_vals):
 
 
 def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chunk,
-               progress, restart_fn, rec_vals):
+               progress, restart_fn, rec_vals, workers):
     """The coarse-to-fine sweep: ``branch_fn`` (per-point branches of a chunk of lanes),
     ``located_fn`` (located events of a chunk of lanes from seeds) over ``inputs``; returns
     the per-point results, the start each point used and the method of each point
@@ -125,11 +125,9 @@ def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chun
     cb = min(chunk, len(cflat))  # one branch program for coarse and fallback lanes
 
     def branches(lanes, label):
-        m = len(lanes)
-        pad = np.concatenate([lanes, np.full(max(cb - m, 0), lanes[-1])])
-        r = run_chunked(branch_fn, {k: v[pad] for k, v in inputs.items()}, cb,
-                        progress=progress, label=label, jit=False)
-        r = {k: v[:m] for k, v in r.items()}
+        r = run_chunked(branch_fn, {k: v[lanes] for k, v in inputs.items()}, cb,
+                        progress=progress, label=label, jit=False, fixed=True,
+                        workers=workers)
         used = restart_fn(r, lanes)
         return r, used
 
@@ -169,7 +167,7 @@ def seeded_run(method, model, branch_fn, located_fn, inputs, starts, shape, chun
                        starts[todo], used_c, rec_vals)
         loc_in = {**{k: v[todo] for k, v in inputs.items()}, **seeds}
         r = run_chunked(located_fn, loc_in, min(method.chunk, len(todo)), progress=progress,
-                        label="sweep (located points)", jit=False)
+                        label="sweep (located points)", jit=False, workers=workers)
         ok = r.pop("certified").astype(bool)
         for k, v in r.items():
             out[k][todo[ok]] = v[ok]

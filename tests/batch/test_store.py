@@ -474,3 +474,27 @@ def test_capture_map_identity_holds_the_schedule_values(tmp_path, monkeypatch):
     with pytest.raises(StoreError, match=r"solver: \"None\" -> \"'dopri8'\""):
         cm.capture_time_map(**kw, schedules={"k": step(1.0, 1.5, before=2.0)}, resume=True,
                             solver="dopri8")
+
+
+def test_threads_fixed_chunks_and_lanes_of_any_shape():
+    """Chunks in threads equal one at a time; ``fixed=True`` pads a short run to the chunk
+    size; lanes may carry more axes than one (the ensembles' states)."""
+    seen = []
+
+    def g(v):
+        seen.append(v["x"].shape)
+        return {"y": v["x"] @ np.array([1.0, 2.0]), "lane": v["lane"] * 2}
+
+    X2 = np.stack([X, -X], axis=1)
+    lanes = np.arange(N)
+    one = run_chunked(g, {"x": X2, "lane": lanes}, C, progress=False, jit=False)
+    three = run_chunked(g, {"x": X2, "lane": lanes}, C, progress=False, jit=False, workers=3)
+    for k in one:
+        assert np.array_equal(one[k], three[k])
+    assert np.array_equal(one["y"], -X) and np.array_equal(one["lane"], 2 * lanes)
+    seen.clear()
+    short = run_chunked(g, {"x": X2[:3], "lane": lanes[:3]}, C, progress=False, jit=False,
+                        fixed=True)
+    assert seen == [(C, 2)] and np.array_equal(short["y"], -X[:3])
+    with pytest.raises(GridError, match="workers must be at least 1, got 0"):
+        run_chunked(g, {"x": X2, "lane": lanes}, C, progress=False, jit=False, workers=0)

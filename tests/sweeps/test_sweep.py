@@ -131,6 +131,22 @@ def test_seeded_equals_branches():
     assert np.nanmax(np.abs(fn[fin] - 0.8 * closed[fin]) / closed[fin]) < 1e-10
     # located points cost no branch
     assert np.all(got["n_steps"].values[how == 1] == 0)
+    # chunks in threads (the default on a CPU: one per core) or one at a time: bit for bit
+    one = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A2, "omega": W2},
+                method=jp.sweeps.Seeded(stride=2), workers=1, **kw)
+    for name in got.data_vars:
+        assert np.array_equal(one[name].values, got[name].values, equal_nan=True), name
+
+
+def test_threads_do_not_change_the_map(ds):
+    """Four chunks one at a time and three at once: the same dataset, bit for bit."""
+    one = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, workers=1, **KW)
+    three = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, workers=3, **KW)
+    for name in ds.data_vars:
+        for other in (one, three):
+            assert np.array_equal(other[name].values, ds[name].values, equal_nan=True), name
+    with pytest.raises(GridError, match="workers must be a whole number >= 1, got 0"):
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, workers=0, **KW)
 
 
 def test_sweep_method_errors():
@@ -153,8 +169,8 @@ def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
         if i == 1:
             raise Stop
 
-    with pytest.raises(Stop):
-        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out),
+    with pytest.raises(Stop):  # one chunk at a time: two are done when it stops
+        sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out), workers=1,
               **{**KW, "progress": kill_after_two})
     chunks = sorted(pathlib.Path(f"{out}.chunks").glob("chunk_*.npz"))
     assert len(chunks) == 2 and not out.exists()
@@ -167,7 +183,7 @@ def test_killed_and_resumed_equals_uninterrupted(tmp_path, ds):
               **KW)
     done = []
     res = sweep("paper3d", "eta", 1e-5, 1.0, {"a": A, "omega": W}, out=str(out), resume=True,
-                **{**KW, "progress": lambda i, *a: done.append(i)})
+                workers=1, **{**KW, "progress": lambda i, *a: done.append(i)})
     assert done == [0, 1, 2, 3]
     assert not pathlib.Path(f"{out}.chunks").exists()
     disk = xr.load_dataset(out, engine="scipy")
