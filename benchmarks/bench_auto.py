@@ -12,7 +12,8 @@ with ``--full``, 2 with ``--quick``):
 - ours: ``jaxpursuit.sweep`` with the sweep's own settings (compiled before the first
   round; the timed call is the compiled run), every lane to engagement with all events;
   and the same with ``method="seeded"`` (branches on every 8th point along each axis,
-  the other points' events located from their cells' corners, same answers);
+  the other points' events located from their cells' corners, same answers), and that
+  one chunk at a time (``workers=1``: what the threads, one chunk per core, give);
 - AUTO-07p, one branch per grid point (``eta`` from ``0.05 C2/C1`` to the fold; one
   process, and the same split over one process per core);
 - AUTO-07p, its idiomatic route to the same map: per omega row the fold at the first
@@ -23,8 +24,8 @@ grid point (1e-8 relative; AUTO writes 11 digits) before a time counts (an AUTO 
 whose answers disagree prints ``FAIL: ...``, is reported as failed without a ratio, and
 the other forms run on; ``--forms`` times only the named forms); the table
 reports medians over the rounds and the ratio AUTO / ours per grid point (> 1: ours is
-faster), by wall time and by CPU time (ours uses every core through XLA's threads, one
-AUTO process one core). How AUTO-07p is found or built, and the AUTO model and constants:
+faster), by wall time and by CPU time (ours uses every core, one chunk per core in
+threads; one AUTO process uses one core). How AUTO-07p is found or built, and the AUTO model and constants:
 ``benchmarks/_auto07p.py``. Without AUTO-07p (no source given, no gfortran) the benchmark
 prints ``AUTO-07p rows missing: <reason>`` and returns without rows.
 """
@@ -42,21 +43,23 @@ import numpy as np
 from . import _auto07p as auto
 from ._util import Disagreement, check_rel, machine
 
-FORMS = ("ours", "ours_seeded", "auto_point", "auto_point_cores", "auto_fold")
+FORMS = ("ours", "ours_seeded", "ours_seeded_1", "auto_point", "auto_point_cores",
+         "auto_fold")
 LABELS = {
     "ours": "jaxpursuit.sweep (compiled run)",
     "ours_seeded": "jaxpursuit.sweep, method='seeded' (compiled run)",
+    "ours_seeded_1": "the same, one chunk at a time (workers=1)",
     "auto_point": "AUTO-07p, one branch per point (1 process)",
     "auto_point_cores": "AUTO-07p, one branch per point ({p} processes)",
     "auto_fold": "AUTO-07p, fold locus per omega row (2 processes)",
 }
 
 
-def _ours(n, method="branch"):
+def _ours(n, method="branch", workers=None):
     from .bench_sweep import check, run_sweep
 
     c0, t0 = os.times(), time.perf_counter()
-    ds = run_sweep(n, method=method)
+    ds = run_sweep(n, method=method, workers=workers)
     wall, c1 = time.perf_counter() - t0, os.times()
     err = check(ds)
     how = ds["method"].values
@@ -113,7 +116,8 @@ def one_grid(n, exe, rounds, st, cores, forms=FORMS):
                 except Disagreement as e:  # (it printed the FAIL line)
                     failed[f] = e.msg
                 continue
-            samples[f].append(_ours(n) if f == "ours" else _ours(n, "seeded"))
+            samples[f].append(_ours(n) if f == "ours" else
+                              _ours(n, "seeded", 1 if f == "ours_seeded_1" else None))
         load.append(round(os.getloadavg()[0], 2))
     if failed:
         print("  (no ratio for: " + ", ".join(failed) + ")", flush=True)

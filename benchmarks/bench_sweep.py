@@ -50,9 +50,10 @@ def check(ds):
                      ds["eta_min"].values, ref, 1e-8)
 
 
-def run_sweep(n, chunk=CHUNK, settings=None, method="branch"):
+def run_sweep(n, chunk=CHUNK, settings=None, method="branch", workers=None):
+    """The sweep of the n x n grid; ``workers``: chunks at once (default one per core)."""
     return sweep("paper3d", "eta", start_of, 1.0, grid(n), log=("a", "omega"), chunk=chunk,
-                 progress=False, settings=settings, method=method)
+                 progress=False, settings=settings, method=method, workers=workers)
 
 
 def lockstep(ds, chunk):

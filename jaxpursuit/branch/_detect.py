@@ -32,7 +32,8 @@ from ._result import Events
 def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None,
             certify=None):
     """Illinois (secant/bisection) iteration on ``test_fn(u)`` along the branch between
-    ``u0`` (tangent ``t0``) and ``u1``; candidates are Newton-corrected onto the branch.
+    ``u0`` (tangent ``t0``) and ``u1`` (one traced loop whose body is the whole iteration:
+    long by design); candidates are Newton-corrected onto the branch.
     ``f_hi`` replaces the test at ``u1`` (for an exit point that is not on the branch).
 
     ``certify`` (a bool, traced; ``test_fn`` then returns ``(value, err)``): where true,

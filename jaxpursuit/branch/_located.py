@@ -29,6 +29,9 @@ def locate_events(problem: ContinuationProblem, p: dict, settings: Settings, eng
                   seed: dict) -> dict:
     """One lane's sweep events located from seeds (traced; ``vmap`` it over lanes).
 
+    (One traced function on purpose: the certificate needs every located event's state,
+    bracket and Newton result at once; it reads top to bottom as the method's steps.)
+
     Arguments:
         problem: the branch's problem (its levels hold the engagement level, if any).
         p: the lane's parameters (the continuation parameter's value is ignored).

@@ -151,6 +151,8 @@ def cmd_sensitivity(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``boundary`` and ``sensitivity`` subcommands (a list of option
+    declarations, one per option: long, not complex)."""
     b = sub.add_parser(
         "boundary",
         help="trace the engagement boundary (or any event) as a curve in two parameters",

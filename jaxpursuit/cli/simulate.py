@@ -165,7 +165,8 @@ def cmd_simulate(args) -> int:
 
 
 def register(sub) -> None:
-    """Add the ``portrait`` and ``simulate`` subcommands to the ``jaxpursuit`` parser."""
+    """Add the ``portrait`` and ``simulate`` subcommands to the ``jaxpursuit`` parser (a
+    list of option declarations, one per option: long, not complex)."""
     p = sub.add_parser(
         "portrait",
         help="phase portrait: direction field, trajectories, typed equilibria (Fig. 5)",

@@ -15,8 +15,9 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   or the implicit Kvaerno5 for stiff cycles).
 """
 
-from ._family import CycleBranch, CycleStatus, continue_cycles, describe
+from ._family import continue_cycles, describe
 from ._flow import flow
+from ._result import CycleBranch, CycleStatus
 from ._shooting import floquet, monodromy, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles

@@ -7,18 +7,15 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _status, _tables
+from .. import _status
 from .._compile import jit
 from ..branch import (
-    FAILURES,
     STATUS,
-    BranchStatus,
     ContinuationProblem,
     Level,
     Settings,
@@ -27,6 +24,7 @@ from ..branch import (
 )
 from ..models import Model, ModelError, get_model
 from ._flow import check_method, flow
+from ._result import CYCLE_FAILURES, CycleBranch, CycleStatus
 from ._shooting import (
     _DETECT,
     _info,
@@ -38,110 +36,7 @@ from ._shooting import (
 )
 from ._start import CycleGuess
 
-__all__ = ["CycleStatus", "CycleBranch", "continue_cycles", "describe"]
-
-
-class CycleStatus(BranchStatus):
-    """How a family of cycles ended: a branch status of the shooting model's branch, or
-    ``period_unbounded``."""
-
-    period_unbounded = ("the period reached max_period: the family approaches a homoclinic "
-                        "orbit or a saddle-node on the cycle, where the period grows "
-                        "without bound")
-    period_vanished = ("the period went to zero: the family collapsed onto the trivial zero "
-                       "T = 0 of the shooting residual, which is no cycle (start closer to "
-                       "the cycle: a smaller step from the Hopf point, more steps)")
-
-
-#: The statuses that ``throw=True`` raises on: the engine's failures, and a family that
-#: collapsed onto the trivial zero ``T = 0``.
-CYCLE_FAILURES = FAILURES + (_status.code(CycleStatus, "period_vanished"),)
-
-
-@dataclass
-class CycleBranch:
-    """A continued family of cycles and, per valid point, what the orbit is like.
-
-    Fields: ``branch`` (the engine's :class:`jaxpursuit.Branch` of the shooting model),
-    ``model`` (the shooting model), ``param`` (values, ``(count,)``), ``x0`` (the orbit's
-    point on the section, ``(count, n)``), ``period``, ``state_min`` / ``state_max``
-    (``(count, n)``, over the integration grid), ``multipliers`` (``(count, n)`` complex,
-    decreasing modulus), ``trivial_error`` (distance of the multiplier nearest 1 from 1:
-    an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
-    ``folds`` (fold-of-cycles events), ``neimark_sackers`` (a complex pair of multipliers
-    on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
-    saddle cycles, a real pair ``mu, 1/mu``, are left out), ``status`` (the engine's status
-    name, or ``period_unbounded`` where the period reached ``max_period``: the family ends
-    there, at a homoclinic orbit or a saddle-node on the cycle) and ``period_doublings`` (the level
-    ``det(M + I) = 0``), as event dicts.
-    """
-
-    branch: object
-    model: Model
-    param: np.ndarray
-    x0: np.ndarray
-    period: np.ndarray
-    state_min: np.ndarray
-    state_max: np.ndarray
-    multipliers: np.ndarray
-    trivial_error: np.ndarray
-    stable: np.ndarray
-    folds: list
-    period_doublings: list
-    neimark_sackers: list = field(default_factory=list)
-    status: str = ""
-
-    @property
-    def message(self) -> str:
-        """``"status: what it means"`` (:class:`CycleStatus`)."""
-        return _status.message(CycleStatus, _status.code(CycleStatus, self.status))
-
-    def rows(self) -> list[dict]:
-        """One dict per cycle: parameter, period, min/max of each state, stability, the
-        trivial multiplier's error and every multiplier (``mult<j>_abs``, ``_re``,
-        ``_im``)."""
-        states = self.model.base_model.states
-        out = []
-        for i in range(len(self.param)):
-            r = {self.branch.param_name: float(self.param[i]), "period": float(self.period[i])}
-            for j, s in enumerate(states):
-                r[f"{s}_min"] = float(self.state_min[i, j])
-                r[f"{s}_max"] = float(self.state_max[i, j])
-            r["stable"] = bool(self.stable[i])
-            r["trivial_error"] = float(self.trivial_error[i])
-            for j, z in enumerate(self.multipliers[i]):
-                r[f"mult{j}_abs"] = float(abs(z))
-                r[f"mult{j}_re"] = float(z.real)
-                r[f"mult{j}_im"] = float(z.imag)
-            out.append(r)
-        return out
-
-    def to_csv(self, path) -> None:
-        """Write :meth:`rows` as CSV."""
-        _tables.write_csv(path, self.rows())
-
-    def to_xarray(self):
-        """The family as an ``xarray.Dataset`` over ``point`` (the parameter a coordinate):
-        ``period``, ``x0``, ``state_min``, ``state_max`` (``point, state``),
-        ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``;
-        the fold, period-doubling and Neimark-Sacker parameter values over their own
-        dimensions; ``attrs``: ``param``, ``status``, ``message``."""
-        states = list(self.model.base_model.states)
-        ps = lambda evs: np.array([e["param"] for e in evs], float)  # noqa: E731
-        return _tables.dataset({
-            "period": (("point",), self.period),
-            "x0": (("point", "state"), self.x0),
-            "state_min": (("point", "state"), self.state_min),
-            "state_max": (("point", "state"), self.state_max),
-            "multipliers": (("point", "multiplier"), self.multipliers),
-            "trivial_error": (("point",), self.trivial_error),
-            "stable": (("point",), self.stable),
-            "fold": (("fold",), ps(self.folds)),
-            "period_doubling": (("period_doubling",), ps(self.period_doublings)),
-            "neimark_sacker": (("neimark_sacker",), ps(self.neimark_sackers)),
-        }, coords={self.branch.param_name: ("point", self.param), "state": states},
-            attrs={"param": self.branch.param_name, "status": self.status,
-                   "message": self.message})
+__all__ = ["continue_cycles", "describe"]
 
 
 def _pd_level(sm: Model):

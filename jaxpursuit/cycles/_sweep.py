@@ -76,22 +76,14 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         reach ``v``). A grid point whose guess fails, or whose family cannot start, has
         its status and NaN values; the others are computed.
     """
-    import xarray as xr
-
-    from ._family import _cycle_levels, _problem, _start_state
+    from ._family import _cycle_levels, _problem
 
     model = get_model(model)
     model.check_name(param)
     check_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = {k: float(v) for k, v in (params or {}).items()}
-    for name in grid.names:
-        if name not in model.params or name == param:
-            raise GridError(f"grid axis {name!r} must be a parameter of {model.name!r} other "
-                            f"than {param!r}; its parameters are: {', '.join(model.params)}")
-        if name in fixed:
-            raise GridError(f"parameter {name!r} is both a grid axis and fixed; give one")
-        model.check_value(name, grid.axes[name])
+    _check_axes(model, param, grid, fixed)
     model.parameters(fixed)
     at = [float(v) for v in np.atleast_1d(np.asarray(at, float))]
     if not all(math.isfinite(v) for v in at):
@@ -101,35 +93,9 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
                          "a CycleGuess (e.g. lambda p: cycles.from_hopf(...))")
     n, nn = model.n, model.n * segments + 1
     pts = grid.points()
-    N = grid.size
-    # the first cycles, one per grid point (host side, before any family runs)
-    ok = np.ones(N, bool)
-    starts, U0 = np.zeros(N), np.zeros((N, nn))
-    X, V = np.zeros((N, n)), np.zeros((N, n))
     defaults = {k: float(v) for k, v in model.parameters(fixed).items()}
-    first_error = None
-    for i in range(N):
-        p = {**defaults, **{k: float(v[i]) for k, v in pts.items()}}
-        try:
-            g = guess(p)
-            if not isinstance(g, CycleGuess) or g.param != param:
-                raise ModelError(f"guess returned {type(g).__name__}, not a CycleGuess in "
-                                 f"{param!r}")
-            pv = model.parameters({**p, param: g.value})
-            x = np.asarray(g.x, float)
-            v = np.asarray(model.f(jnp.asarray(x), pv), float)
-            if x.shape != (n,) or not np.linalg.norm(v) > 0:
-                raise ModelError("the guess's point is not on an orbit")
-            U0[i] = _start_state(model, CycleGuess(param, g.value, x, g.period, p),
-                                 steps, segments, method)
-            starts[i], X[i], V[i] = g.value, x, v
-        except Exception as e:  # this point has no first cycle; reported, the others run
-            ok[i] = False
-            first_error = first_error or (
-                f"{type(e).__name__}: {e} (at {', '.join(f'{k} = {p[k]:g}' for k in pts)})")
-    if not ok.any():
-        raise ModelError(f"no grid point has a first cycle: guess failed everywhere; the "
-                         f"first failure: {first_error}")
+    ok, starts, U0, X, V, first_error = _first_cycles(model, param, guess, pts, defaults,
+                                                      steps, segments, method)
     fill = int(np.argmax(ok))  # failed points run a copy of a good one and are masked
     starts[~ok], U0[~ok], X[~ok], V[~ok] = starts[fill], U0[fill], X[fill], V[fill]
     levels = tuple(f"{param}={v!r}" for v in at)
@@ -195,6 +161,66 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
                       workers=default_workers() if workers is None else int(workers))
     if res is None:  # one of several processes, not the first
         return None
+    ds = _dataset(model, param, stop, grid, at, res, ok, pd_on, first_error,
+                  {"steps": steps, "segments": segments, "method": method})
+    if out is not None:
+        ds.to_netcdf(out)
+    return ds
+
+
+def _check_axes(model, param, grid, fixed) -> None:
+    for name in grid.names:
+        if name not in model.params or name == param:
+            raise GridError(f"grid axis {name!r} must be a parameter of {model.name!r} other "
+                            f"than {param!r}; its parameters are: {', '.join(model.params)}")
+        if name in fixed:
+            raise GridError(f"parameter {name!r} is both a grid axis and fixed; give one")
+        model.check_value(name, grid.axes[name])
+
+
+def _first_cycles(model, param, guess, pts, defaults, steps, segments, method):
+    """The first cycle of every grid point's family, host side, before any family runs.
+    Returns ``(ok, start values, start states of the shooting model, points on the
+    orbits, the field there, the first failure's text)``; a point whose guess fails is
+    flagged in ``ok`` and the others go on."""
+    from ._family import _start_state
+
+    n, nn = model.n, model.n * segments + 1
+    N = len(next(iter(pts.values())))
+    ok = np.ones(N, bool)
+    starts, U0 = np.zeros(N), np.zeros((N, nn))
+    X, V = np.zeros((N, n)), np.zeros((N, n))
+    first_error = None
+    for i in range(N):
+        p = {**defaults, **{k: float(v[i]) for k, v in pts.items()}}
+        try:
+            g = guess(p)
+            if not isinstance(g, CycleGuess) or g.param != param:
+                raise ModelError(f"guess returned {type(g).__name__}, not a CycleGuess in "
+                                 f"{param!r}")
+            pv = model.parameters({**p, param: g.value})
+            x = np.asarray(g.x, float)
+            v = np.asarray(model.f(jnp.asarray(x), pv), float)
+            if x.shape != (n,) or not np.linalg.norm(v) > 0:
+                raise ModelError("the guess's point is not on an orbit")
+            U0[i] = _start_state(model, CycleGuess(param, g.value, x, g.period, p),
+                                 steps, segments, method)
+            starts[i], X[i], V[i] = g.value, x, v
+        except Exception as e:  # this point has no first cycle; reported, the others run
+            ok[i] = False
+            first_error = first_error or (
+                f"{type(e).__name__}: {e} (at {', '.join(f'{k} = {p[k]:g}' for k in pts)})")
+    if not ok.any():
+        raise ModelError(f"no grid point has a first cycle: guess failed everywhere; the "
+                         f"first failure: {first_error}")
+    return ok, starts, U0, X, V, first_error
+
+
+def _dataset(model, param, stop, grid, at, res, ok, pd_on, first_error, shooting):
+    """The dataset over the grid from the families' per-lane results (points without a
+    first cycle: status ``start_failed``, NaN values)."""
+    import xarray as xr
+
     shape, dims = grid.shape, tuple(grid.names)
     status = res["status"].astype(np.int32)
     status[~ok] = STATUS.index("start_failed")
@@ -222,11 +248,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
             for w in ("min", "max"):
                 data[f"{s}_{w}"] = (dims + ("at",), np.stack(
                     [grid_of(res[f"{w}@{a}"][:, s_i]) for a in range(len(at))], axis=-1))
-    attrs = {"model": model.name, "param": param, "stop": float(stop), "steps": steps,
-             "segments": segments, "method": method, "guess_failed": int((~ok).sum())}
+    attrs = {"model": model.name, "param": param, "stop": float(stop), **shooting,
+             "guess_failed": int((~ok).sum())}
     if first_error:
         attrs["guess_first_failure"] = first_error
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
-    if out is not None:
-        ds.to_netcdf(out)
-    return ds
+    return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -120,7 +120,8 @@ def _real_aircraft(S: dict) -> list[str]:
 
 
 def report(S: dict, items: list[dict]) -> str:
-    """The text of ``report.md`` from the summary ``S`` and the Table 2 comparison."""
+    """The text of ``report.md`` from the summary ``S`` and the Table 2 comparison (the
+    page's lines in reading order: long, not complex)."""
     v = S["versions"]
     quad = S["fig7_8"]["n_unstable_by_quadrant"]
     t_total = S["timings_s"].get("total_before_report", float("nan"))

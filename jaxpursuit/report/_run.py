@@ -136,7 +136,8 @@ def reproduce(out="results/paper", quick: bool = False, stream=None) -> dict:
 
 
 def _stages(out: Path, S: dict, prog: _Progress, res: dict, consts: dict) -> None:
-    """The seven stages in order; each writes its files and fills its part of ``S``."""
+    """The seven stages in order; each writes its files and fills its part of ``S`` (one
+    block per stage, in the report's order: long, not complex)."""
     eta_e = consts["eta_engage"]
     with prog.stage("fig5") as st:
         ports = C.portraits(res)

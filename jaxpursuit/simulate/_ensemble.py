@@ -290,12 +290,85 @@ def _batch_size(x: np.ndarray, p: dict, schedules: Mapping) -> int:
     return distinct.pop() if distinct else 1
 
 
-def _pad(a, n: int):
-    """``a`` with its last row repeated to ``n`` rows (one shape for every chunk)."""
-    if a.shape[0] == n:
-        return a
-    reps = n - a.shape[0]
-    return jnp.concatenate([a, jnp.repeat(a[-1:], reps, axis=0)], axis=0)
+def _check_settings(r_capture, rtol, atol, root_tol, t0, t1, max_steps) -> None:
+    if r_capture is not None:
+        rc = float(r_capture)
+        if not (np.isfinite(rc) and rc >= 0):
+            raise ModelError(f"r_capture (the capture radius) must be finite and >= 0, got {rc}")
+    for name, v in (("rtol", rtol), ("atol", atol), ("root_tol", root_tol)):
+        if not (np.isfinite(v) and v > 0):
+            raise ModelError(f"{name} must be a positive number, got {v}")
+    for name, v in (("t0", t0), ("t1", t1)):
+        if not np.isfinite(float(v)):
+            raise ModelError(f"{name} must be finite, got {v}")
+    if int(max_steps) < 1:
+        raise ModelError(f"max_steps must be >= 1, got {max_steps}")
+
+
+def _check_schedules(model: Model, schedules, params) -> dict:
+    schedules = dict(schedules or {})
+    for k, s in schedules.items():
+        model.check_name(k)
+        if not isinstance(s, Schedule):
+            raise ModelError(f"schedule for {k!r} must be a Schedule (see step(), ramp())")
+        if not (s.ts.shape == s.left.shape == s.right.shape and s.ts.ndim in (1, 2)
+                and s.ts.shape[-1] >= 1):
+            raise ModelError(
+                f"schedule for {k!r}: ts, left and right need one shape (K,) or (N, K), got "
+                f"{s.ts.shape}, {s.left.shape}, {s.right.shape}"
+            )
+        model.check_value(k, np.concatenate([np.ravel(s.left), np.ravel(s.right)]))
+        if params and k in params:
+            raise ModelError(f"parameter {k!r} is both set and scheduled; give one of them")
+    return schedules
+
+
+def _save_times(save_ts, t0, t1):
+    """The save times as an array (``[t0]`` where only final states are asked), checked:
+    finite, inside ``[t0, t1]``, ordered in the direction of integration."""
+    if save_ts is None:
+        return jnp.asarray([t0], jnp.float64)
+    ts = jnp.asarray(save_ts, jnp.float64)
+    tsn = np.asarray(ts)
+    if tsn.ndim != 1 or tsn.size == 0 or not np.all(np.isfinite(tsn)):
+        raise ModelError("save_ts must be a non-empty 1-D sequence of finite times")
+    lo_t, hi_t = min(t0, t1), max(t0, t1)
+    if tsn.min() < lo_t or tsn.max() > hi_t:
+        raise ModelError(f"save_ts must lie in [{lo_t:g}, {hi_t:g}] (between t0 and t1)")
+    step_sign = np.sign(t1 - t0) or 1.0
+    if np.any(np.diff(tsn) * step_sign < 0):
+        raise ModelError("save_ts must be ordered in the direction of integration "
+                         "(increasing when t1 > t0, decreasing when t1 < t0)")
+    return ts
+
+
+def _run_lanes(cfg, x, q, consts, ts, scalars, chunk, workers, progress) -> dict:
+    """Every lane through :func:`jaxpursuit.batch.run_chunked`: the lanes are the initial
+    states ``x`` and every batched leaf of ``q = (params, schedules)``; the rest is shared
+    by all lanes. A lane index tells each chunk how many of its lanes are real (the padding
+    repeats the last one), so padded lanes are never integrated."""
+    p, schedules = q
+    q_batched = ({k: v.ndim == 1 for k, v in p.items()},
+                 {k: jax.tree.map(lambda _, b=s.batched: b, s) for k, s in schedules.items()})
+    leaves, tree = jax.tree.flatten(q)
+    flags = jax.tree.leaves(q_batched)
+    lanes_in = {"x": np.asarray(x), "lane": np.arange(x.shape[0])}
+    lanes_in.update({f"q{i}": np.asarray(v) for i, (v, b) in enumerate(zip(leaves, flags)) if b})
+
+    def solve_chunk(c):
+        qc = jax.tree.unflatten(tree, [c[f"q{i}"] if b else v
+                                       for i, (v, b) in enumerate(zip(leaves, flags))])
+        n_valid = jnp.int32(c["lane"][-1] - c["lane"][0] + 1)
+        out = _solve(cfg, qc, q_batched, jnp.asarray(c["x"]), consts, n_valid, *scalars[:2],
+                     ts, *scalars[2:])
+        # the chunk's lane-steps, on its first lane (never padding)
+        out["work"] = jnp.zeros(c["x"].shape[0], jnp.int64).at[0].set(out["work"])
+        return out
+
+    out = run_chunked(solve_chunk, lanes_in, chunk, progress=progress,
+                      label=f"ensemble {cfg.model.name}", jit=False, workers=workers,
+                      unit="trajectories", local=True)
+    return {k: jnp.asarray(v) for k, v in out.items()}
 
 
 def ensemble(
@@ -374,32 +447,8 @@ def ensemble(
         time and state, and step counts.
     """
     model = get_model(model)
-    if r_capture is not None:
-        rc = float(r_capture)
-        if not (np.isfinite(rc) and rc >= 0):
-            raise ModelError(f"r_capture (the capture radius) must be finite and >= 0, got {rc}")
-    for name, v in (("rtol", rtol), ("atol", atol), ("root_tol", root_tol)):
-        if not (np.isfinite(v) and v > 0):
-            raise ModelError(f"{name} must be a positive number, got {v}")
-    for name, v in (("t0", t0), ("t1", t1)):
-        if not np.isfinite(float(v)):
-            raise ModelError(f"{name} must be finite, got {v}")
-    if int(max_steps) < 1:
-        raise ModelError(f"max_steps must be >= 1, got {max_steps}")
-    schedules = dict(schedules or {})
-    for k, s in schedules.items():
-        model.check_name(k)
-        if not isinstance(s, Schedule):
-            raise ModelError(f"schedule for {k!r} must be a Schedule (see step(), ramp())")
-        if not (s.ts.shape == s.left.shape == s.right.shape and s.ts.ndim in (1, 2)
-                and s.ts.shape[-1] >= 1):
-            raise ModelError(
-                f"schedule for {k!r}: ts, left and right need one shape (K,) or (N, K), got "
-                f"{s.ts.shape}, {s.left.shape}, {s.right.shape}"
-            )
-        model.check_value(k, np.concatenate([np.ravel(s.left), np.ravel(s.right)]))
-        if params and k in params:
-            raise ModelError(f"parameter {k!r} is both set and scheduled; give one of them")
+    _check_settings(r_capture, rtol, atol, root_tol, t0, t1, max_steps)
+    schedules = _check_schedules(model, schedules, params)
     p = model.parameters(params)
     x = _initial_states(model, x0)
     N = _batch_size(x, p, schedules)
@@ -407,18 +456,7 @@ def ensemble(
     idx, lo, hi = bounds_spec(model, bounds)
     spec = make_spec(model, r_capture, idx, conds)
     save = save_ts is not None
-    ts = jnp.asarray(save_ts if save else [t0], jnp.float64)
-    if save:
-        tsn = np.asarray(ts)
-        if tsn.ndim != 1 or tsn.size == 0 or not np.all(np.isfinite(tsn)):
-            raise ModelError("save_ts must be a non-empty 1-D sequence of finite times")
-        lo_t, hi_t = min(t0, t1), max(t0, t1)
-        if tsn.min() < lo_t or tsn.max() > hi_t:
-            raise ModelError(f"save_ts must lie in [{lo_t:g}, {hi_t:g}] (between t0 and t1)")
-        step_sign = np.sign(t1 - t0) or 1.0
-        if np.any(np.diff(tsn) * step_sign < 0):
-            raise ModelError("save_ts must be ordered in the direction of integration "
-                             "(increasing when t1 > t0, decreasing when t1 < t0)")
+    ts = _save_times(save_ts, t0, t1)
     if workers is None:
         workers = default_workers()
     if int(workers) < 1:
@@ -443,32 +481,9 @@ def ensemble(
     )
     consts = {"r_c": jnp.float64(0.0 if r_capture is None else r_capture), "lo": lo, "hi": hi}
     x = jnp.broadcast_to(jnp.asarray(x), (N, model.n))
-    q = (p, schedules)
-    q_batched = ({k: v.ndim == 1 for k, v in p.items()},
-                 {k: jax.tree.map(lambda _, b=s.batched: b, s) for k, s in schedules.items()})
-    t0_, t1_, rtol_, atol_, rt_ = (jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol))
-    # the lanes: the initial states and every batched leaf of (params, schedules); the rest
-    # is shared by all lanes. A lane index tells each chunk how many of its lanes are real
-    # (the padding repeats the last one), so padded lanes are never integrated.
-    leaves, tree = jax.tree.flatten(q)
-    flags = jax.tree.leaves(q_batched)
-    lanes_in = {"x": np.asarray(x), "lane": np.arange(N)}
-    lanes_in.update({f"q{i}": np.asarray(v) for i, (v, b) in enumerate(zip(leaves, flags)) if b})
-
-    def solve_chunk(c):
-        qc = jax.tree.unflatten(tree, [c[f"q{i}"] if b else v
-                                       for i, (v, b) in enumerate(zip(leaves, flags))])
-        n_valid = jnp.int32(c["lane"][-1] - c["lane"][0] + 1)
-        out = _solve(cfg, qc, q_batched, jnp.asarray(c["x"]), consts, n_valid, t0_, t1_, ts,
-                     rtol_, atol_, rt_)
-        # the chunk's lane-steps, on its first lane (never padding)
-        out["work"] = jnp.zeros(c["x"].shape[0], jnp.int64).at[0].set(out["work"])
-        return out
-
-    out = run_chunked(solve_chunk, lanes_in, chunk, progress=bool(progress),
-                      label=f"ensemble {model.name}", jit=False, workers=workers,
-                      unit="trajectories", local=True)
-    out = {k: jnp.asarray(v) for k, v in out.items()}
+    scalars = tuple(jnp.float64(v) for v in (t0, t1, rtol, atol, root_tol))
+    out = _run_lanes(cfg, x, (p, schedules), consts, ts, scalars, chunk, workers,
+                     bool(progress))
     work = int(np.sum(np.asarray(out.pop("work"))))
     return Ensemble(
         ts=ts if save else jnp.zeros((0,)),

@@ -98,6 +98,10 @@ def solve_queue(st: Stepper, *, field, conds, dirs, codes, x0, p, p_batched, n_v
                 tau0, tau1, knots, save_taus, rtol, atol, root_tol, max_steps, lanes, save):
     """Integrate the queue of trajectories ``x0[i]`` (``i < n_valid`` with ``inside[i]``).
 
+    (Its length is deliberate: one traced loop whose body closes over the stepper, the
+    field, the events and the lanes' buffers; cut into functions, each would take and
+    return a dozen traced values.)
+
     Arguments:
         field: ``field(tau, y, q)`` for one lane (``q``: its rows of ``p``), in forward time.
         conds: event conditions ``c(tau, y, q)`` for one lane (a tuple, may be empty);

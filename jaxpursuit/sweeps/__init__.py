@@ -11,7 +11,6 @@ and optionally the equilibrium, eigenvalues and type at recorded throttles.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import numbers
 
@@ -33,7 +32,7 @@ from ..branch import (
     engagement_condition,
 )
 from ..models import ModelError, get_model
-from ..stability import TYPES
+from ._dataset import SweepPlan, dataset
 from ._methods import Branches, Seeded, as_method, located_chunk, outputs, seeded_run
 
 __all__ = ["sweep", "sweep_settings", "engagement_condition", "Branches", "Seeded"]
@@ -211,8 +210,6 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         In a run on several processes (``jax.distributed``) only process 0 returns it and
         writes ``out``; the others return ``None``.
     """
-    import xarray as xr
-
     model = get_model(model)
     model.check_name(param)
     workers = default_workers() if workers is None else workers
@@ -221,29 +218,10 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     method = as_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = dict(params or {})
-    for name in grid.names:
-        if name not in model.params:
-            raise GridError(f"grid axis {name!r} is not a parameter of model {model.name!r}; "
-                            f"its parameters are: {', '.join(model.params)}")
-        if name == param:
-            raise GridError(f"grid axis {name!r} is the continuation parameter; use "
-                            "--record to sample it")
-        if name in fixed:
-            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set; "
-                            "give one of them")
-        model.check_value(name, grid.axes[name])
-    if param in fixed:
-        raise GridError(f"parameter {param!r} is the continuation parameter, not --set: give "
-                        "its range with --from/--to (start=, stop=)")
-    model.parameters(fixed)  # checks names and ranges
+    _check_axes(model, param, grid, fixed)
     rec = [] if record is None else [float(v) for v in np.atleast_1d(record)]
     kind, engage_expr = engagement_condition(model, engage)
-    levels = list(model.levels)
-    if kind == "level" and engage_expr not in levels:
-        levels.insert(0, engage_expr)
-    engage_idx = levels.index(engage_expr) if kind == "level" else -1
-    rec_idx = [len(levels) + j for j in range(len(rec))]
-    levels += [f"{param}={v!r}" for v in rec]
+    levels, engage_idx, rec_idx = _sweep_levels(model, param, kind, engage_expr, rec)
     # only the detectors whose events a sweep reports (the engagement level or boundary,
     # the focus/node change, the recorded values): each detector is a refinement loop that
     # costs compile time and lock-step iterations
@@ -258,7 +236,6 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     # same eta_min to 2e-16 and the focus/node throttle to 4e-12
     settings = settings or sweep_settings(4 + len(rec) + len(levels))
     settings.check()
-    n = model.n
     pts = grid.points()
     start_vals, start_label = _start_values(model, start, fixed, pts, grid.shape)
     per_lane = start_vals is not None
@@ -324,102 +301,47 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         how = np.zeros(grid.size, np.int8)
         stride = 1
 
-    shape, dims = grid.shape, grid.names
-    pname = param
-    coords = {k: (k, v, {"units": model.params[k].unit, "long_name": model.params[k].description,
-                         "log": int(k in grid.log)}) for k, v in grid.axes.items()}
-    eng = res["eng"].reshape(shape)
-    status = res["status"].reshape(shape)
-    # 1: engages within the available value; 0: does not (the branch reached the end of
-    # [start, stop] without engaging, or engages above it); -1: unknown (branch failed)
-    decided = np.isfinite(eng) | (status == STATUS.index("reached_end"))
-    # the binding limit: 0 none, 1 thrust, 2 + j the j-th declared constraint (violated at
-    # the engagement point), -1 unknown (the branch failed)
-    cnames = list(model.constraints)
-    binding = np.where(np.isfinite(eng) & (eng <= available), 0, 1)
-    for j, cname in enumerate(cnames):
-        mj = res[f"margin_{cname}"].reshape(shape)
-        binding = np.where((binding == 0) & (mj < 0), 2 + j, binding)
-    binding = np.where(decided, binding, -1)
-    feasible = np.where(decided, binding == 0, -1)
-    data = {
-        f"{pname}_min": (dims, eng, {"units": model.params[param].unit, "long_name":
-                         f"minimal {param} that engages ({kind}"
-                         + (f" {engage_expr}" if engage_expr else "") + "); NaN: none in "
-                         f"[{'start(p)' if per_lane else f'{start_f:g}'}, {stop_f:g}]"}),
-        "feasible": (dims, feasible.astype(np.int8), {"long_name": f"{pname}_min <= "
-                     f"available ({available:g})", "flag_values": "-1 0 1",
-                     "flag_meanings": "unknown_branch_failed not_engageable engageable"}),
-        "binding": (dims, binding.astype(np.int8), {
-            "long_name": "the limit that binds", "flag_values": " ".join(
-                str(v) for v in range(-1, 2 + len(cnames))),
-            "flag_meanings": " ".join(["unknown_branch_failed", "none", "thrust"] + cnames)}),
-        **{f"margin_{c}": (dims, res[f"margin_{c}"].reshape(shape), {
-            "long_name": f"margin of constraint {c} at engagement (>= 0: satisfied)"})
-           for c in cnames},
-        f"{pname}_focus_node": (dims, res["focus_node"].reshape(shape),
-                                {"units": model.params[param].unit,
-                                 "long_name": f"{param} of the focus/node change"}),
-        f"{pname}_focus_node_converged": (
-            dims, res["focus_node_converged"].reshape(shape).astype(np.int8),
-            {"long_name": f"{pname}_focus_node located to the refinement tolerance",
-             "flag_values": "-1 0 1",
-             "flag_meanings": "no_change not_converged converged"}),
-        "n_steps": (dims, res["n_steps"].reshape(shape).astype(np.int32),
-                    {"long_name": "continuation points on the branch"}),
-        "n_rejected": (dims, res["n_rejected"].reshape(shape).astype(np.int32),
-                       {"long_name": "rejected continuation steps"}),
-        "loop_iterations": (dims, res["loop_iterations"].reshape(shape).astype(np.int32),
-                            {"long_name": "main-loop iterations (lock-step cost)"}),
-        "status": (dims, status.astype(np.int32),
-                   {"long_name": "branch status", "flag_values": " ".join(
-                       str(i) for i in range(len(STATUS))), "flag_meanings": " ".join(STATUS)}),
-        "method": (dims, how.reshape(shape), {
-            "long_name": "how the point's answers were found", "flag_values": "0 1 2",
-            "flag_meanings": "branch located_from_neighbours branch_certificate_failed"}),
-        f"{pname}_start": (dims, starts.reshape(shape), {
-            "units": model.params[param].unit, "long_name": f"{param} the branch started from "
-            f"(lower than the start where none existed there, see restart)"}),
-    }
-    cds = dict(coords)
-    if rec:
-        rdim = f"{pname}_rec"
-        cds[rdim] = (rdim, np.array(rec), {"units": model.params[param].unit,
-                                           "long_name": f"recorded {param}"})
-        cds["eig"] = ("eig", np.arange(n))
-        X = res["rec_x"].reshape(shape + (len(rec), n))
-        for j, s in enumerate(model.states):
-            data[s] = (dims + (rdim,), X[..., j], {"units": model.state_units[j],
-                                                   "long_name": f"equilibrium {s}"})
-        for key, ln in (("rec_eig_re", "eigenvalue real part"),
-                        ("rec_eig_im", "eigenvalue imaginary part")):
-            data[key[4:]] = (dims + (rdim, "eig"), res[key].reshape(shape + (len(rec), n)),
-                             {"long_name": ln})
-        data["n_unstable"] = (dims + (rdim,), res["rec_n_unstable"].reshape(
-            shape + (len(rec),)).astype(np.int32), {"long_name": "unstable eigenvalues"})
-        data["type"] = (dims + (rdim,), res["rec_type"].reshape(shape + (len(rec),))
-                        .astype(np.int32), {"long_name": "equilibrium type",
-                                            "flag_meanings": ", ".join(TYPES)})
-    from .._version import __version__
-
-    ds = xr.Dataset(data, coords=cds, attrs={
-        "title": f"jaxpursuit sweep of {model.name} in {param}",
-        "model": model.name, "model_description": model.description,
-        "continuation_parameter": param, "stop": stop_f,
-        "start": str(start_label) if per_lane else start_f,
-        "available": available, "engage": f"{kind}" + (f":{engage_expr}" if engage_expr else ""),
-        "fixed_parameters": json.dumps({k: model.parameters(fixed)[k].item()
-                                        for k in model.params if k not in grid.names
-                                        and k != param}),
-        "parameter_units": json.dumps({k: v.unit for k, v in model.params.items()}),
-        "jaxpursuit_version": __version__, "log_axes": ",".join(grid.log),
-        "method": "seeded" if seeded else "branch", "seeded_stride": stride,
-    })
+    plan = SweepPlan(model, param, grid, fixed, rec, kind, engage_expr, float(available),
+                     str(start_label) if per_lane else start_f, stop_f)
+    ds = dataset(plan, res, how, starts, "seeded" if seeded else "branch", stride)
     if out is not None:
         ds.to_netcdf(out, engine="scipy")
         if store is not None:
             store.remove()
     return ds
+
+
+def _check_axes(model, param: str, grid: Grid, fixed: dict) -> None:
+    """Every grid axis a parameter of the model, neither the continued one nor fixed, its
+    values in range; the fixed values valid."""
+    for name in grid.names:
+        if name not in model.params:
+            raise GridError(f"grid axis {name!r} is not a parameter of model {model.name!r}; "
+                            f"its parameters are: {', '.join(model.params)}")
+        if name == param:
+            raise GridError(f"grid axis {name!r} is the continuation parameter; use "
+                            "--record to sample it")
+        if name in fixed:
+            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set; "
+                            "give one of them")
+        model.check_value(name, grid.axes[name])
+    if param in fixed:
+        raise GridError(f"parameter {param!r} is the continuation parameter, not --set: give "
+                        "its range with --from/--to (start=, stop=)")
+    model.parameters(fixed)  # checks names and ranges
+
+
+def _sweep_levels(model, param: str, kind: str, engage_expr, rec: list):
+    """The level events of a sweep's branches: the model's levels with the engagement
+    level first where it is one, then one level per recorded value. Returns ``(levels,
+    index of the engagement level or -1, indices of the recorded values)``."""
+    levels = list(model.levels)
+    if kind == "level" and engage_expr not in levels:
+        levels.insert(0, engage_expr)
+    engage_idx = levels.index(engage_expr) if kind == "level" else -1
+    rec_idx = [len(levels) + j for j in range(len(rec))]
+    levels += [f"{param}={v!r}" for v in rec]
+    return levels, engage_idx, rec_idx
 
 
 def _end_point(B):
