@@ -25,9 +25,10 @@ whose answers disagree prints ``FAIL: ...``, is reported as failed without a rat
 the other forms run on; ``--forms`` times only the named forms); the table
 reports medians over the rounds and the ratio AUTO / ours per grid point (> 1: ours is
 faster), by wall time and by CPU time (ours uses every core, one chunk per core in
-threads; one AUTO process uses one core). How AUTO-07p is found or built, and the AUTO model and constants:
-``benchmarks/_auto07p.py``. Without AUTO-07p (no source given, no gfortran) the benchmark
-prints ``AUTO-07p rows missing: <reason>`` and returns without rows.
+threads; one AUTO process uses one core). How AUTO-07p is found or built, and the AUTO
+model and constants: ``benchmarks/_auto07p.py``. Without AUTO-07p (no source given, no
+gfortran) the benchmark prints ``AUTO-07p rows missing: <reason>`` and returns without
+rows.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Scaling of the sweep: cost against grid size (doubling), chunk size and the number of
-devices (1 vs 2 forced host devices), and the lock-step overhead per chunk.
+"""Scaling of the sweep: cost against grid size (doubling), chunk size, chunks in threads
+(one per core, the default, against one at a time) and the number of devices (1 vs 2
+forced host devices), and the lock-step overhead per chunk.
 
     python -m benchmarks.bench_scaling [--quick]
 
@@ -25,17 +26,17 @@ from ._util import Disagreement, machine
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _timed_sweep(n, chunk, repeats):
+def _timed_sweep(n, chunk, repeats, workers=None):
     from .bench_sweep import check, lockstep, run_sweep
 
     t0 = time.perf_counter()
-    ds = run_sweep(n, chunk)
+    ds = run_sweep(n, chunk, workers=workers)
     first = time.perf_counter() - t0
     check(ds)
     ts = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        ds = run_sweep(n, chunk)
+        ds = run_sweep(n, chunk, workers=workers)
         ts.append(time.perf_counter() - t0)
     err = check(ds)
     eff, worst = lockstep(ds, chunk)
@@ -95,10 +96,19 @@ def run(quick=False, full=False):
         r = by_chunk[-1]
         print(f"  grid {n_c}x{n_c} chunk {c}: {r['median_s']:.3f} s (first {r['first_s']:.1f} "
               f"s)", flush=True)
-    # devices: 1 (this process, same grid and chunk) vs 2 forced host devices (subprocess)
+    # threads: the same grid and chunk one chunk at a time (the same compiled program)
     one = next(r for r in doubling if r["grid"] == n_c)
+    single = _timed_sweep(n_c, chunk, 3, workers=1)
+    from jaxpursuit.batch import default_workers
+
+    threads = {"grid": n_c, "chunk": chunk, "workers": default_workers(),
+               "threads_s": one["median_s"], "one_thread_s": single["median_s"],
+               "speedup": single["median_s"] / one["median_s"]}
+    print(f"  grid {n_c}x{n_c} chunk {chunk}: {threads['workers']} chunks at once "
+          f"{one['median_s']:.3f} s, one at a time {single['median_s']:.3f} s", flush=True)
+    # devices: 1 (this process, same grid and chunk) vs 2 forced host devices (subprocess)
     if quick:  # a fresh process compiling the sharded program: most of this member's time
-        return {"doubling": doubling, "chunk": by_chunk, "devices": {
+        return {"doubling": doubling, "chunk": by_chunk, "threads": threads, "devices": {
             "grid": n_c, "chunk": chunk, "one_device_s": one["median_s"],
             "skipped": "not in --quick (the slow tests check the two-device sweep bit for bit)"}}
     two = devices_run(n_c, chunk, 3, 2)
@@ -107,7 +117,7 @@ def run(quick=False, full=False):
     dev = {"grid": n_c, "chunk": chunk, "one_device_s": one["median_s"],
            "two_devices_s": two["median_s"], "two_devices_first_s": two["first_s"],
            "speedup": one["median_s"] / two["median_s"], "cores": os.cpu_count()}
-    return {"doubling": doubling, "chunk": by_chunk, "devices": dev}
+    return {"doubling": doubling, "chunk": by_chunk, "threads": threads, "devices": dev}
 
 
 def show(res):
@@ -126,6 +136,11 @@ def show(res):
     for r in res["chunk"]:
         print(f"{r['chunk']:<20}{r['median_s']:>9.3f}{r['us_per_point']:>10.1f}"
               f"{r['first_s']:>16.1f}")
+    t = res.get("threads")
+    if t:
+        print(f"threads ({n}x{n}, chunk {t['chunk']}): {t['workers']} chunks at once "
+              f"{t['threads_s']:.3f} s, one at a time {t['one_thread_s']:.3f} s -> speedup "
+              f"{t['speedup']:.2f}")
     d = res["devices"]
     if d.get("skipped"):
         print(f"devices: {d['skipped']}")

@@ -16,7 +16,8 @@ status 2 after the remaining benchmarks):
    subset (extrapolated).
 3. ``ensemble``: 1e3-1e5 trajectories of the 2-D and 3-D models with the capture event vs
    a solve_ivp loop (subset, extrapolated) and numbalsoda where installable.
-4. ``scaling``: grid doubling, chunk size, 1 vs 2 forced host devices, lock-step overhead.
+4. ``scaling``: grid doubling, chunk size, chunks in threads against one at a time, 1 vs 2
+   forced host devices, lock-step overhead.
 5. ``profile``: where the sweep's time goes (Jacobians, solves, eigenvalues, refinement).
 6. ``auto``: AUTO-07p side by side, measured in this run: our sweep and AUTO-07p on the
    same grid (16^2 --quick, 64^2, 64^2 and 256^2 --full) in interleaved rounds, AUTO as
@@ -124,6 +125,11 @@ def summary_rows(rec):
                              f"{x['ms_per_family']:.1f} ms", rows_c["auto"]["name"],
                              f"{rows_c['auto']['ms_per_family']:.1f} ms",
                              x["auto_over_this"]))
+    if "scaling" in r and r["scaling"].get("threads"):
+        t = r["scaling"]["threads"]
+        rows.append((f"sweep {t['grid']}^2, {t['workers']} chunks at once",
+                     f"{t['threads_s']:.3f} s", "one at a time", f"{t['one_thread_s']:.3f} s",
+                     t["speedup"]))
     if "scaling" in r and not r["scaling"]["devices"].get("skipped"):
         d = r["scaling"]["devices"]
         rows.append((f"sweep {d['grid']}^2, 2 host devices", f"{d['two_devices_s']:.3f} s",
@@ -213,6 +219,11 @@ def markdown(rec):
         for x in s["chunk"]:
             L.append(f"| {x['chunk']} | {x['median_s']:.3f} s | {x['us_per_point']:.1f} us | "
                      f"{x['first_s']:.1f} s |")
+        t = s.get("threads")
+        if t:
+            L += ["", f"Threads ({t['grid']} x {t['grid']}, chunk {t['chunk']}): "
+                  f"{t['workers']} chunks at once {t['threads_s']:.3f} s, one at a time "
+                  f"{t['one_thread_s']:.3f} s (speedup {t['speedup']:.2f})."]
         if d.get("skipped"):
             L += ["", f"Devices: {d['skipped']}.", ""]
         else:
