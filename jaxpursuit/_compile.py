@@ -72,33 +72,51 @@ COMPILER_OPTIONS: dict = _options()
 SMALL_OPTIONS: dict = {"xla_backend_optimization_level": 0}
 
 
-try:  # whether a call happens outside every transformation (JAX has no public name for it)
+try:  # whether a call happens outside every transformation, or under vmap alone (JAX has
+    # no public name for either)
+    from jax._src.core import EvalTrace as _EvalTrace
+    from jax._src.core import trace_ctx as _trace_ctx
     from jax._src.core import trace_state_clean as _trace_state_clean
+    from jax._src.interpreters.batching import BatchTrace as _BatchTrace
 except ImportError:  # pragma: no cover - another JAX: traced arguments tell instead
-    _trace_state_clean = None
+    _trace_state_clean = _trace_ctx = None
 
 
-def _top_level(args, kwargs) -> bool:
+def _where_called(args, kwargs) -> str:
+    """``"top"`` outside every transformation, ``"batched"`` under ``jax.vmap`` alone (the
+    batched program is still compiled on its own, so it takes the options), ``"nested"``
+    inside another program (a ``jax.jit``), where options are not allowed."""
     if _trace_state_clean is not None:
-        return _trace_state_clean()
-    return not any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs)))
+        if _trace_state_clean():
+            return "top"
+        t = _trace_ctx.trace
+        while isinstance(t, _BatchTrace):
+            t = t.parent_trace
+        return "batched" if isinstance(t, _EvalTrace) else "nested"
+    traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs)))
+    return "nested" if traced else "top"
 
 
 def _dispatch(make, fun, kwargs, small=False):
     """``make(fun, **kwargs)`` compiled with the options where it is called at top level;
-    inside another transformation (the package's own programs, or a user's ``jax.jit``
-    around a package call) it is inlined into the enclosing program, which JAX allows only
-    without compiler options."""
+    under ``jax.vmap`` alone with the options but without :data:`SMALL_OPTIONS` (a batch:
+    ``jax.vmap(continuation)`` is then the very program ``continuation_batch`` compiles);
+    inside another program (the package's own, or a user's ``jax.jit`` around a package
+    call) it is inlined into the enclosing program, which JAX allows only without compiler
+    options."""
     options = dict(COMPILER_OPTIONS)
     if small and options:  # (JAXPURSUIT_XLA_DEFAULTS=1 turns both off)
         options.update(SMALL_OPTIONS)
     plain = make(fun, **kwargs)
     top = make(fun, compiler_options=options, **kwargs) if options else plain
+    batched = (make(fun, compiler_options=dict(COMPILER_OPTIONS), **kwargs)
+               if small and COMPILER_OPTIONS else top)
+    variants = {"top": top, "batched": batched, "nested": plain}
 
     @functools.wraps(fun)
     def call(*args, **kw):
         require_x64()
-        return (top if _top_level(args, kw) else plain)(*args, **kw)
+        return variants[_where_called(args, kw)](*args, **kw)
 
     call.lower = top.lower  # ahead-of-time lowering, with the options, as jax.jit's
     return call

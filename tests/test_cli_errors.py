@@ -57,6 +57,8 @@ CASES = [
     (SW + ["--out", "s.nc", "--plot", "h.xyz"], "h.xyz"),
     (SW + ["--out", "s.nc", "--boundary"], "--plot"),
     (SW + ["--out", "s.nc", "--chunk", "0"], "--chunk"),
+    (SW + ["--out", "s.nc", "--threads", "0"], "--threads"),
+    (SW[:-4] + ["--log", "a", "--out", "s.nc", "--plot", "h.png"], "give --grid twice"),
     (SW + ["--out", "s.nc", "--available", "nan"], "--available"),
     (SW + ["--out", "s.nc", "--available", "-1"], "--available"),
     (SW + ["--out", "s.nc", "--processes", "0"], "--processes"),

@@ -41,7 +41,8 @@ from ._store import (
     missing_chunks,
 )
 
-__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "default_workers", "GridError",
+__all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "default_workers", "grid_workers",
+           "GridError",
            "IncompleteRun", "initialize", "is_main_process", "missing_chunks", "StoreError",
            "StoreLocked", "CorruptChunk", "break_lock"]
 
@@ -161,15 +162,25 @@ def _ranges(ids: list[int]) -> str:
 
 def default_workers() -> int:
     """Chunks computed at once on one device: the usable CPU cores on a CPU backend (XLA
-    runs one compiled call of these loops on one core); 1 on an accelerator, and in each
-    process of a multi-process run (local processes share the cores; on CPU hosts of a
-    cluster give ``workers`` / ``--threads`` explicitly)."""
-    if jax.default_backend() != "cpu" or _dist.process_count() > 1:
+    runs one compiled call of these loops on one core), 1 on an accelerator."""
+    if jax.default_backend() != "cpu":
         return 1
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
         return max(1, os.cpu_count() or 1)
+
+
+def grid_workers(workers: int | None = None) -> int:
+    """The ``workers`` of a grid run (sweeps, cycle sweeps): as given (a whole number >= 1),
+    or by default :func:`default_workers` in a single process and 1 in each process of a
+    multi-process run (local processes already share the cores; on the CPU hosts of a
+    cluster give it explicitly). The answers do not depend on it."""
+    if workers is None:
+        return default_workers() if _dist.process_count() == 1 else 1
+    if not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise GridError(f"workers must be a whole number >= 1, got {workers!r}")
+    return int(workers)
 
 
 def run_chunked(fn: Callable, inputs: Mapping[str, np.ndarray], chunk: int,

@@ -50,12 +50,8 @@ def _summary(cb, param: str, name: str) -> None:
                   f"{'' if e['converged'] else '  [not converged]'}")
 
 
-def cmd_cycles(args) -> int:
-    from ..branch import Settings, continuation
-    from ..cycles import continue_cycles, from_hopf, from_orbit
-    from ..models import get_model
-
-    check_branch_args(args)
+def _check_args(args) -> None:
+    """The cycle options that need no model, checked before any work."""
     if args.hopf is not None and args.orbit:
         raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
     if args.hopf is not None and args.hopf < 1:
@@ -68,6 +64,66 @@ def cmd_cycles(args) -> int:
         raise ParseError(f"--max-period must be a finite period > 0, got {args.max_period}")
     if args.transient < 0 or not math.isfinite(args.transient):
         raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
+
+
+def _first_cycle(args, model, sets, eq, orbit, lo, hi):
+    """The first cycle (from the chosen Hopf point of ``eq``, or from the orbit through
+    ``--orbit``) and the end of the family's range."""
+    from ..cycles import from_hopf, from_orbit
+
+    if orbit is None:
+        hopfs = eq.events_of("hopf")
+        k = args.hopf or 1
+        if len(hopfs) < k:
+            raise ParseError(f"the equilibrium branch on [{lo:g}, {hi:g}] has {len(hopfs)} "
+                             f"Hopf point(s), not {k}: widen --from/--to or start with "
+                             "--orbit")
+        h = hopfs[k - 1]
+        say(f"Hopf point {k} at {args.param} = {h['param']:.10g}; the first cycle from "
+            "its normal form")
+        guess = from_hopf(model, args.param, h, params=sets, step=args.ds)
+        end = hi if guess.value > h["param"] else lo
+    else:
+        say(f"the first cycle from the orbit through {orbit} at {args.param} = "
+            f"{args.start:g} (transient {args.transient:g})")
+        guess = from_orbit(model, args.param, args.start, orbit, params=sets,
+                           transient=args.transient, span=args.span, method=args.method)
+        end = args.stop
+    return guess, end
+
+
+def _write(args, model, eq, families, state) -> None:
+    """``--out`` (the cycles' rows), ``--events`` and ``--plot``."""
+    wrote = []
+    if args.out:
+        write_csv(args.out, cycle_rows(families))
+        wrote.append(args.out)
+    if args.events:
+        write_json(args.events, {
+            "equilibria": eq.event_list() if eq is not None and int(eq.count) else [],
+            "cycles": [{"family": i + 1, "folds": cb.folds,
+                        "period_doublings": cb.period_doublings,
+                        "neimark_sackers": cb.neimark_sackers}
+                       for i, cb in enumerate(families)]})
+        wrote.append(args.events)
+    if args.plot:
+        from ..plot import cycle_diagram
+
+        cycle_diagram(eq if eq is not None and int(eq.count) else None, families, state,
+                      model=model, path=args.plot,
+                      names=["cycles", "doubled cycles"][: len(families)])
+        wrote.append(args.plot)
+    if wrote:
+        print("wrote " + ", ".join(wrote))
+
+
+def cmd_cycles(args) -> int:
+    from ..branch import Settings, continuation
+    from ..cycles import continue_cycles
+    from ..models import get_model
+
+    check_branch_args(args)
+    _check_args(args)
     model = get_model(args.model)
     check_buffer(args.max_steps, model.n * args.segments + 1)
     sets = branch_sets(args, model)
@@ -97,24 +153,7 @@ def cmd_cycles(args) -> int:
         if int(eq.count) == 0 and orbit is None:
             raise ParseError(f"the equilibrium branch could not start at --from "
                              f"{args.start:g}: {eq.message}")
-    if orbit is None:
-        hopfs = eq.events_of("hopf")
-        k = args.hopf or 1
-        if len(hopfs) < k:
-            raise ParseError(f"the equilibrium branch on [{lo:g}, {hi:g}] has {len(hopfs)} "
-                             f"Hopf point(s), not {k}: widen --from/--to or start with "
-                             "--orbit")
-        h = hopfs[k - 1]
-        say(f"Hopf point {k} at {args.param} = {h['param']:.10g}; the first cycle from "
-            "its normal form")
-        guess = from_hopf(model, args.param, h, params=sets, step=args.ds)
-        end = hi if guess.value > h["param"] else lo
-    else:
-        say(f"the first cycle from the orbit through {orbit} at {args.param} = "
-            f"{args.start:g} (transient {args.transient:g})")
-        guess = from_orbit(model, args.param, args.start, orbit, params=sets,
-                           transient=args.transient, span=args.span, method=args.method)
-        end = args.stop
+    guess, end = _first_cycle(args, model, sets, eq, orbit, lo, hi)
     say(f"continuing the cycles to {args.param} = {end:g} (compiling the shooting "
         "problem: cached on disk for the next run)")
     if args.max_period is not None and not args.max_period > guess.period:
@@ -130,27 +169,7 @@ def cmd_cycles(args) -> int:
         families.append(continue_cycles(model, args.param, pd, end, settings=settings,
                                         bounds=(lo, hi), max_period=args.max_period))
         _summary(families[1], args.param, "doubled cycles")
-    wrote = []
-    if args.out:
-        write_csv(args.out, cycle_rows(families))
-        wrote.append(args.out)
-    if args.events:
-        write_json(args.events, {
-            "equilibria": eq.event_list() if eq is not None and int(eq.count) else [],
-            "cycles": [{"family": i + 1, "folds": cb.folds,
-                        "period_doublings": cb.period_doublings,
-                        "neimark_sackers": cb.neimark_sackers}
-                       for i, cb in enumerate(families)]})
-        wrote.append(args.events)
-    if args.plot:
-        from ..plot import cycle_diagram
-
-        cycle_diagram(eq if eq is not None and int(eq.count) else None, families, state,
-                      model=model, path=args.plot,
-                      names=["cycles", "doubled cycles"][: len(families)])
-        wrote.append(args.plot)
-    if wrote:
-        print("wrote " + ", ".join(wrote))
+    _write(args, model, eq, families, state)
     return 0 if len(families[0].param) else 2
 
 

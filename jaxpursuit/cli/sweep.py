@@ -52,16 +52,16 @@ def _launch(args) -> int:
     return launch(cmd, args.processes, store=f"{args.out}.chunks")
 
 
-def cmd_sweep(args) -> int:
-    from ..batch import GridError, IncompleteRun, parse_axis
-    from ..models import get_model
-    from ..sweeps import Seeded, sweep
-
+def _check_args(args) -> None:
+    """The options that need no model, checked before any work."""
     check_output(args.out, "--out", (".nc",))
     check_output(args.plot, "--plot", FIGURE_EXTS)
     if args.boundary and not args.plot:
         raise ParseError("--boundary draws the traced boundary on the --plot figure: give "
                          "--plot FILE.png too")
+    if args.plot and len(args.grid or []) < 2:
+        raise ParseError("--plot draws the map over two grid axes: give --grid twice (or "
+                         "drop --plot)")
     for name, v in (("--from", args.start), ("--to", args.stop), ("--available", args.available)):
         if not math.isfinite(v):
             raise ParseError(f"{name} must be a finite number, got {v}")
@@ -74,6 +74,14 @@ def cmd_sweep(args) -> int:
         raise ParseError(f"--chunk must be at least 1, got {args.chunk}")
     if args.threads is not None and args.threads < 1:
         raise ParseError(f"--threads must be at least 1, got {args.threads}")
+
+
+def cmd_sweep(args) -> int:
+    from ..batch import GridError, IncompleteRun, parse_axis
+    from ..models import get_model
+    from ..sweeps import Seeded, sweep
+
+    _check_args(args)
     model = get_model(args.model)
     sets = parse_sets(args.set, model, args.param_set)
     logs = [s.strip() for s in (args.log or "").split(",") if s.strip()]
@@ -134,34 +142,37 @@ def cmd_sweep(args) -> int:
               f"{(how == 1).sum()} points located from their neighbours, {(how == 2).sum()} "
               "branches where the certificate failed")
     if args.plot:
-        from ..plot.maps import reachable_heatmap
-
-        names = list(axes)
-        if len(names) < 2:
-            raise ParseError("--plot needs two grid axes")
-        sub = ds.isel({k: 0 for k in names[2:]})
-        lines = []
-        if args.boundary:
-            from ..reachable import boundary_agreement, boundary_for_sweep
-
-            say(f"tracing the engagement boundary over ({names[0]}, {names[1]}) as a curve "
-                "(compiling: cached on disk for the next run)")
-            t0 = time.perf_counter()
-            segs = boundary_for_sweep(sub, model, x=names[0], y=names[1])
-            say(f"traced {len(segs)} segment(s) in {time.perf_counter() - t0:.1f} s")
-            for c in segs:
-                on = c.extra_columns.get("on_boundary")
-                yv = c.values[names[1]] if on is None else np.where(on == 1, c.values[names[1]],
-                                                                    np.nan)
-                lines.append((c.values[names[0]], yv, f"traced: {c.limit or c.event}"))
-            ag = boundary_agreement(sub, segs, x=names[0], y=names[1])
-            print(f"traced boundary ({len(segs)} segment(s)): {ag['bracketed']}/{ag['flips']} "
-                  f"feasibility flips of the grid bracketed by it, {ag['matched']}/"
-                  f"{ag['crossings']} of its crossings at a flip"
-                  + ("" if ag["agree"] else "  (DISAGREE: refine the grid or check)"))
-        reachable_heatmap(sub, args.plot, x=names[0], y=names[1], curves=lines)
-        print(f"wrote {args.plot}")
+        _plot(args, ds, list(axes), model)
     return 0
+
+
+def _plot(args, ds, names, model) -> None:
+    """``--plot``: the heatmap over the first two grid axes ``names`` (and, with
+    ``--boundary``, the traced boundary drawn over it and checked against the grid)."""
+    from ..plot.maps import reachable_heatmap
+
+    sub = ds.isel({k: 0 for k in names[2:]})
+    lines = []
+    if args.boundary:
+        from ..reachable import boundary_agreement, boundary_for_sweep
+
+        say(f"tracing the engagement boundary over ({names[0]}, {names[1]}) as a curve "
+            "(compiling: cached on disk for the next run)")
+        t0 = time.perf_counter()
+        segs = boundary_for_sweep(sub, model, x=names[0], y=names[1])
+        say(f"traced {len(segs)} segment(s) in {time.perf_counter() - t0:.1f} s")
+        for c in segs:
+            on = c.extra_columns.get("on_boundary")
+            yv = c.values[names[1]] if on is None else np.where(on == 1, c.values[names[1]],
+                                                                np.nan)
+            lines.append((c.values[names[0]], yv, f"traced: {c.limit or c.event}"))
+        ag = boundary_agreement(sub, segs, x=names[0], y=names[1])
+        print(f"traced boundary ({len(segs)} segment(s)): {ag['bracketed']}/{ag['flips']} "
+              f"feasibility flips of the grid bracketed by it, {ag['matched']}/"
+              f"{ag['crossings']} of its crossings at a flip"
+              + ("" if ag["agree"] else "  (DISAGREE: refine the grid or check)"))
+    reachable_heatmap(sub, args.plot, x=names[0], y=names[1], curves=lines)
+    print(f"wrote {args.plot}")
 
 
 def register(sub) -> None:

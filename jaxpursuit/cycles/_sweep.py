@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..batch import ChunkStore, Grid, GridError, default_workers, run_chunked
+from ..batch import ChunkStore, Grid, GridError, grid_workers, run_chunked
 from ..branch import EVENT_KINDS, STATUS, Settings, continuation_batch
 from ..models import ModelError, get_model
 from ._flow import check_method, flow
@@ -65,7 +65,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         progress: a line per chunk on stderr (or a callable, see
             :func:`jaxpursuit.batch.run_chunked`).
         workers: chunks computed at once, in threads (default
-            :func:`jaxpursuit.batch.default_workers`); the answers do not depend on it.
+            :func:`jaxpursuit.batch.grid_workers`); the answers do not depend on it.
 
     Returns:
         an ``xarray.Dataset`` over the grid with ``status`` (the engine's status of each
@@ -81,6 +81,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     model = get_model(model)
     model.check_name(param)
     check_method(method)
+    workers = grid_workers(workers)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = {k: float(v) for k, v in (params or {}).items()}
     _check_axes(model, param, grid, fixed)
@@ -158,7 +159,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
     res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress,
                       label="cycles", jit=True,
-                      workers=default_workers() if workers is None else int(workers))
+                      workers=workers)
     if res is None:  # one of several processes, not the first
         return None
     ds = _dataset(model, param, stop, grid, at, res, ok, pd_on, first_error,

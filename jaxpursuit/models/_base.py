@@ -156,11 +156,11 @@ def _field(name, f, f_regular, domain, states, singular) -> Callable:
         raise ModelError(
             f"model {name!r}: singular={tuple(singular)} derives f from f_regular and "
             "domain; give f_regular and domain, and f=None (or drop singular= and give f)")
-    divided = tuple(s in singular for s in states)
+    divided = np.array([s in singular for s in states])
 
     def f_derived(x, p):
-        g, d = f_regular(x, p), domain(x, p)
-        return jnp.stack([g[i] / d if div else g[i] for i, div in enumerate(divided)])
+        # one elementwise division by (1, ..., domain, ..., 1): dividing by 1 is exact
+        return jnp.asarray(f_regular(x, p)) / jnp.where(divided, domain(x, p), 1.0)
 
     return f_derived
 

@@ -201,63 +201,90 @@ def bifurcation_diagram(branches, model=None, path=None, states=None, x_name=Non
     sx = _span(np.concatenate([cols[xn] for _, cols, _ in data]))
     for ax, s in zip(axes, states):
         sy = _span(np.concatenate([cols[s] for _, cols, _ in data]))
-        written = []
-        for _b, cols, runs in data:
-            xs, ys = cols[xn], cols[s]
-            for i0, i1, nu in runs:
-                present.add(nu)
-                ax.plot(xs[i0:i1], ys[i0:i1], ls="-" if nu == 0 else (0, (4.0, 2.0)),
-                        color=_color(nu), lw=1.3 if nu == 0 else 1.1, zorder=2)
-                if not counts or nu < 0:
-                    continue
-                im, length = _midpoint(xs[i0:i1], ys[i0:i1], sx, sy)
-                px, py = xs[i0 + im], ys[i0 + im]
-                near = any(abs(px - qx) / sx[1] < 0.06 and abs(py - qy) / sy[1] < 0.06
-                           and n == nu for qx, qy, n in written)
-                if length < 0.08 or near:
-                    continue
-                written.append((px, py, nu))
-                ax.text(px, py, str(nu), fontsize=6.5, color=_color(nu), ha="center",
-                        va="center", zorder=4,
-                        bbox=dict(boxstyle="circle,pad=0.18", fc="white", ec=_color(nu),
-                                  lw=0.6))
+        _draw_runs(ax, data, xn, s, sx, sy, counts, present)
         if events:
-            pts = []
-            for b, _cols, _ in data:
-                for e in b.event_list():
-                    vals = {b.param_name: e["param"], **e["state"]}
-                    pts.append({"kind": e["kind"], "x": vals[xn], "y": vals[s],
-                                "expr": e.get("expr")})
-            order = list(sty_all)
-            curve_pts = np.concatenate(
-                [np.stack([(cols[xn] - sx[0]) / sx[1], (cols[s] - sy[0]) / sy[1]], axis=1)
-                 for _, cols, _ in data])
-            for g in _clusters(pts, sx, sy):
-                g.sort(key=lambda p: order.index(p["kind"]))
-                kinds = list(dict.fromkeys(p["kind"] for p in g))
-                top = sty_all[kinds[0]]
-                drawn.add(kinds[0])
-                ax.plot(g[0]["x"], g[0]["y"], ls="none", marker=top["marker"],
-                        color=top["color"], mfc=top.get("mfc", top["color"]),
-                        ms=6 if top["marker"] != "*" else 8, mec="k", mew=0.5, zorder=5)
-                bif = any(k in _BIFURCATIONS for k in kinds)
-                codes = [sty_all[k]["code"] for k in kinds
-                         if sty_all[k]["code"] and not (bif and k == "stability_change")]
-                for p in g:
-                    k = p["kind"]
-                    if bif and k == "stability_change":
-                        continue
-                    lab = sty_all[k]["label"] + (
-                        " " + p["expr"].replace("=", " = ") if k == "level" and p["expr"]
-                        else "")
-                    legend_events.setdefault(k, lab)
-                if codes:
-                    _code_label(ax, "/".join(codes), g[0], pts, curve_pts, sx, sy)
+            _draw_events(ax, data, xn, s, sx, sy, sty_all, legend_events, drawn)
     for ax, s in zip(axes, states):
         ax.set_xlabel(style.label(xn, units.get(xn)))
         ax.set_ylabel(style.label(s, units.get(s)))
         ax.grid(True)
         ax.margins(x=0.06, y=0.08)
+    handles = _handles(present, legend_events, drawn, sty_all)
+    if title:
+        fig.suptitle(style.wrap(title, fig))
+    fig.tight_layout()
+    leg = style.legend_below(fig, handles, ncol=2 if len(axes) > 1 else 1)
+    if counts:
+        leg.set_title("numbers on the curves: unstable eigenvalues", prop={"size": 7})
+    if path:
+        style.save(fig, path)
+    return fig
+
+
+def _draw_runs(ax, data, xn, s, sx, sy, counts, present) -> None:
+    """Each run of a constant unstable count as one line, its count written at its middle
+    where there is room (``counts``); the counts seen are added to ``present``."""
+    written = []
+    for _b, cols, runs in data:
+        xs, ys = cols[xn], cols[s]
+        for i0, i1, nu in runs:
+            present.add(nu)
+            ax.plot(xs[i0:i1], ys[i0:i1], ls="-" if nu == 0 else (0, (4.0, 2.0)),
+                    color=_color(nu), lw=1.3 if nu == 0 else 1.1, zorder=2)
+            if not counts or nu < 0:
+                continue
+            im, length = _midpoint(xs[i0:i1], ys[i0:i1], sx, sy)
+            px, py = xs[i0 + im], ys[i0 + im]
+            near = any(abs(px - qx) / sx[1] < 0.06 and abs(py - qy) / sy[1] < 0.06
+                       and n == nu for qx, qy, n in written)
+            if length < 0.08 or near:
+                continue
+            written.append((px, py, nu))
+            ax.text(px, py, str(nu), fontsize=6.5, color=_color(nu), ha="center",
+                    va="center", zorder=4,
+                    bbox=dict(boxstyle="circle,pad=0.18", fc="white", ec=_color(nu),
+                              lw=0.6))
+
+
+def _draw_events(ax, data, xn, s, sx, sy, sty_all, legend_events, drawn) -> None:
+    """The events as markers, coinciding ones sharing one marker labelled with all their
+    codes; their legend texts go into ``legend_events``, the kinds drawn into ``drawn``."""
+    pts = []
+    for b, _cols, _ in data:
+        for e in b.event_list():
+            vals = {b.param_name: e["param"], **e["state"]}
+            pts.append({"kind": e["kind"], "x": vals[xn], "y": vals[s],
+                        "expr": e.get("expr")})
+    order = list(sty_all)
+    curve_pts = np.concatenate(
+        [np.stack([(cols[xn] - sx[0]) / sx[1], (cols[s] - sy[0]) / sy[1]], axis=1)
+         for _, cols, _ in data])
+    for g in _clusters(pts, sx, sy):
+        g.sort(key=lambda p: order.index(p["kind"]))
+        kinds = list(dict.fromkeys(p["kind"] for p in g))
+        top = sty_all[kinds[0]]
+        drawn.add(kinds[0])
+        ax.plot(g[0]["x"], g[0]["y"], ls="none", marker=top["marker"],
+                color=top["color"], mfc=top.get("mfc", top["color"]),
+                ms=6 if top["marker"] != "*" else 8, mec="k", mew=0.5, zorder=5)
+        bif = any(k in _BIFURCATIONS for k in kinds)
+        codes = [sty_all[k]["code"] for k in kinds
+                 if sty_all[k]["code"] and not (bif and k == "stability_change")]
+        for p in g:
+            k = p["kind"]
+            if bif and k == "stability_change":
+                continue
+            lab = sty_all[k]["label"] + (
+                " " + p["expr"].replace("=", " = ") if k == "level" and p["expr"]
+                else "")
+            legend_events.setdefault(k, lab)
+        if codes:
+            _code_label(ax, "/".join(codes), g[0], pts, curve_pts, sx, sy)
+
+
+def _handles(present, legend_events, drawn, sty_all) -> list:
+    """The legend: one line per unstable count, one entry per event kind (a marker where
+    it was drawn, the code alone where it was only written beside another's marker)."""
     handles = [plt.Line2D([], [], color=_color(n), ls="-" if n == 0 else (0, (4.0, 2.0)),
                           lw=1.3 if n == 0 else 1.1, label=_count_text(n))
                for n in sorted(present)]
@@ -271,12 +298,4 @@ def bifurcation_diagram(branches, model=None, path=None, states=None, x_name=Non
                                       label=text))
         else:  # only written as a code beside another event's marker
             handles.append(plt.Line2D([], [], ls="none", marker="none", label=text))
-    if title:
-        fig.suptitle(style.wrap(title, fig))
-    fig.tight_layout()
-    leg = style.legend_below(fig, handles, ncol=2 if len(axes) > 1 else 1)
-    if counts:
-        leg.set_title("numbers on the curves: unstable eigenvalues", prop={"size": 7})
-    if path:
-        style.save(fig, path)
-    return fig
+    return handles

@@ -161,34 +161,8 @@ def reachable_heatmap(ds, path=None, x="a", y="omega", var=None, log=None, title
     feas_grid = ok & (Z <= avail)
     for m in margins.values():
         feas_grid &= ~(m < 0)
-    zmin = np.nanmin(np.where(feas_grid, Z, np.nan)) if feas_grid.any() else avail
-    use_log = zmin < 0.02 * avail
-    norm = (LogNorm(vmin=max(zmin, avail * 1e-6), vmax=avail) if use_log
-            else Normalize(vmin=0.0, vmax=avail))
-    # fine grid: interpolate the continuous fields, nearest grid point elsewhere
-    f = max(1, int(factor))
-    Xe, ux = _refine(X, logx, f)
-    Ye, uy = _refine(Y, logy, f)
-    G = np.log10(np.where(Z > 0, Z, np.nan)) if use_log else Z
-    # no engagement in the throttle range (not a failure) means above the limit: extend
-    # the field one cell into those points, at least at the limit
-    floor = np.log10(avail) if use_log else avail
-    G_ext = _extend(G, ~ok & ~failed, floor + 1e-9 * max(1.0, abs(floor)))
-    g_lin = _interp(G_ext, uy, ux)[0]
-    g_near = _interp(G, uy, ux)[1]
-    zf = np.where(np.isfinite(g_lin), g_lin, g_near)
-    zf = 10 ** zf if use_log else zf
-    fail_f = _interp(failed.astype(float), uy, ux)[1] > 0.5
-    bound = {}
-    for c, m in margins.items():
-        m_lin, m_near = _interp(m, uy, ux)
-        bound[c] = np.where(np.isfinite(m_lin), m_lin, m_near) < 0
-    thrust_ok = np.isfinite(zf) & (zf <= avail)
-    binding = np.zeros(zf.shape, int)       # 0 engageable, 1 thrust, 2.. constraints
-    binding[~thrust_ok] = 1
-    for i, c in enumerate(margins):
-        binding[(binding == 0) & bound[c]] = 2 + i
-    binding[fail_f] = -1
+    Xe, Ye, zf, binding, norm = _fine_cells(Z, failed, feas_grid, margins, X, Y, logx,
+                                            logy, avail, factor)
     mesh = ax.pcolormesh(Xe, Ye, np.where(binding == 0, zf, np.nan), cmap="viridis",
                          norm=norm, rasterized=True, zorder=1)
     ax.pcolormesh(Xe, Ye, np.where(binding == 1, 1.0, np.nan), rasterized=True, zorder=1,
@@ -199,32 +173,7 @@ def reachable_heatmap(ds, path=None, x="a", y="omega", var=None, log=None, title
     sv = style.symbol(var)
     handles = [Patch(facecolor=C["grey"], edgecolor="none",
                      label=f"not engageable: {sv} > {avail:g}")]
-    xc = 10 ** (0.5 * (np.log10(Xe[1:]) + np.log10(Xe[:-1]))) if logx else \
-        0.5 * (Xe[1:] + Xe[:-1])
-    yc = 10 ** (0.5 * (np.log10(Ye[1:]) + np.log10(Ye[:-1]))) if logy else \
-        0.5 * (Ye[1:] + Ye[:-1])
-    fills = iter(_OTHER_FILL)
-    for i, c in enumerate(margins):
-        mask = binding == 2 + i
-        if not mask.any():
-            continue
-        color, hatch = CONSTRAINT_FILL.get(c) or next(fills, (C["yellow"], "xx"))
-        ax.pcolormesh(Xe, Ye, np.where(mask, 1.0, np.nan), rasterized=True, zorder=1,
-                      cmap=ListedColormap([color]), vmin=0, vmax=1, alpha=0.75)
-        with matplotlib.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.5}):
-            ax.contourf(xc, yc, mask.astype(float), levels=[0.5, 1.5], colors="none",
-                        hatches=[hatch], zorder=1.5)
-        label = f"{c}-limited (thrust suffices)"
-        if mask.mean() < 0.01:  # a thin strip: mark its grid points too, to be seen
-            gy, gx = np.nonzero(ds["binding"].squeeze(drop=True).transpose(y, x).values
-                                == 2 + i) if "binding" in ds else ((), ())
-            if len(gx):
-                ax.plot(X[gx], Y[gy], ls="none", marker="o", ms=2.6, mfc=color, mec="k",
-                        mew=0.4, zorder=4)
-                label += f"; its {len(gx)} grid point" + ("s" if len(gx) > 1 else "") + \
-                    " circled"
-        handles.append(Patch(facecolor=color, edgecolor="0.15", hatch=hatch, lw=0.0,
-                             alpha=0.85, label=label))
+    handles += _constraint_regions(ax, ds, x, y, X, Y, Xe, Ye, logx, logy, margins, binding)
     if failed.any():
         ax.pcolormesh(Xe, Ye, np.where(binding == -1, 1.0, np.nan), rasterized=True,
                       cmap=ListedColormap([C["vermillion"]]), vmin=0, vmax=1, zorder=1)
@@ -267,3 +216,73 @@ def reachable_heatmap(ds, path=None, x="a", y="omega", var=None, log=None, title
     if path:
         style.save(fig, path)
     return fig
+
+
+def _fine_cells(Z, failed, feas_grid, margins, X, Y, logx, logy, avail, factor):
+    """The map on ``factor`` fine cells per grid cell and axis: the continuous fields
+    interpolated, the nearest grid point's flags elsewhere. Returns the fine cell edges,
+    the value, the binding label of each cell (0 engageable, 1 thrust, 2 + j the j-th
+    constraint, -1 failed) and the colour normalisation."""
+    ok = np.isfinite(Z)
+    zmin = np.nanmin(np.where(feas_grid, Z, np.nan)) if feas_grid.any() else avail
+    use_log = zmin < 0.02 * avail
+    norm = (LogNorm(vmin=max(zmin, avail * 1e-6), vmax=avail) if use_log
+            else Normalize(vmin=0.0, vmax=avail))
+    # fine grid: interpolate the continuous fields, nearest grid point elsewhere
+    f = max(1, int(factor))
+    Xe, ux = _refine(X, logx, f)
+    Ye, uy = _refine(Y, logy, f)
+    G = np.log10(np.where(Z > 0, Z, np.nan)) if use_log else Z
+    # no engagement in the throttle range (not a failure) means above the limit: extend
+    # the field one cell into those points, at least at the limit
+    floor = np.log10(avail) if use_log else avail
+    G_ext = _extend(G, ~ok & ~failed, floor + 1e-9 * max(1.0, abs(floor)))
+    g_lin = _interp(G_ext, uy, ux)[0]
+    g_near = _interp(G, uy, ux)[1]
+    zf = np.where(np.isfinite(g_lin), g_lin, g_near)
+    zf = 10 ** zf if use_log else zf
+    fail_f = _interp(failed.astype(float), uy, ux)[1] > 0.5
+    bound = {}
+    for c, m in margins.items():
+        m_lin, m_near = _interp(m, uy, ux)
+        bound[c] = np.where(np.isfinite(m_lin), m_lin, m_near) < 0
+    thrust_ok = np.isfinite(zf) & (zf <= avail)
+    binding = np.zeros(zf.shape, int)       # 0 engageable, 1 thrust, 2.. constraints
+    binding[~thrust_ok] = 1
+    for i, c in enumerate(margins):
+        binding[(binding == 0) & bound[c]] = 2 + i
+    binding[fail_f] = -1
+    return Xe, Ye, zf, binding, norm
+
+
+def _constraint_regions(ax, ds, x, y, X, Y, Xe, Ye, logx, logy, margins, binding) -> list:
+    """Fill and hatch the cells each constraint binds (a thin strip's grid points circled
+    too); returns their legend handles."""
+    handles = []
+    xc = 10 ** (0.5 * (np.log10(Xe[1:]) + np.log10(Xe[:-1]))) if logx else \
+        0.5 * (Xe[1:] + Xe[:-1])
+    yc = 10 ** (0.5 * (np.log10(Ye[1:]) + np.log10(Ye[:-1]))) if logy else \
+        0.5 * (Ye[1:] + Ye[:-1])
+    fills = iter(_OTHER_FILL)
+    for i, c in enumerate(margins):
+        mask = binding == 2 + i
+        if not mask.any():
+            continue
+        color, hatch = CONSTRAINT_FILL.get(c) or next(fills, (C["yellow"], "xx"))
+        ax.pcolormesh(Xe, Ye, np.where(mask, 1.0, np.nan), rasterized=True, zorder=1,
+                      cmap=ListedColormap([color]), vmin=0, vmax=1, alpha=0.75)
+        with matplotlib.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.5}):
+            ax.contourf(xc, yc, mask.astype(float), levels=[0.5, 1.5], colors="none",
+                        hatches=[hatch], zorder=1.5)
+        label = f"{c}-limited (thrust suffices)"
+        if mask.mean() < 0.01:  # a thin strip: mark its grid points too, to be seen
+            gy, gx = np.nonzero(ds["binding"].squeeze(drop=True).transpose(y, x).values
+                                == 2 + i) if "binding" in ds else ((), ())
+            if len(gx):
+                ax.plot(X[gx], Y[gy], ls="none", marker="o", ms=2.6, mfc=color, mec="k",
+                        mew=0.4, zorder=4)
+                label += f"; its {len(gx)} grid point" + ("s" if len(gx) > 1 else "") + \
+                    " circled"
+        handles.append(Patch(facecolor=color, edgecolor="0.15", hatch=hatch, lw=0.0,
+                             alpha=0.85, label=label))
+    return handles

@@ -74,34 +74,8 @@ def capture_time_map(
         On several processes (``jax.distributed``; ``out`` required) only process 0
         returns it and writes ``out``; the others return ``None``.
     """
-    import xarray as xr
-
     model = get_model(model)
-    if model.domain is None:
-        raise ModelError(f"model {model.name!r} has no domain function: nothing to capture; "
-                         "use a model with a distance (domain=), e.g. paper3d_rt")
-    if r_capture is None:
-        raise ModelError("capture_time_map needs r_capture (the capture radius): give "
-                         "r_capture=, e.g. r_capture=1.0 (R <= 1 m for a real-time model)")
-    if not grid:
-        raise ModelError("empty grid: give at least one axis")
-    schedules = dict(schedules or {})
-    params = dict(params or {})
-    x0 = dict(x0 or {})
-    for name in grid:
-        if name in model.params:
-            if name in schedules:
-                raise ModelError(f"grid axis {name!r} is also scheduled; give one of them")
-            if name in params:
-                raise ModelError(f"grid axis {name!r} is also given in params; give one of them")
-        elif name in model.states:
-            if name in x0:
-                raise ModelError(f"grid axis {name!r} is also given in x0; give one of them")
-        else:
-            raise ModelError(
-                f"unknown grid axis {name!r} for model {model.name!r}: not a parameter "
-                f"({', '.join(model.params)}) nor a state ({', '.join(model.states)})"
-            )
+    schedules, params, x0 = _check(model, grid, r_capture, schedules, params, x0)
     cols, shape = product_grid(grid)
     total = int(np.prod(shape))
     t1 = default_t1(model) if t1 is None else float(t1)
@@ -132,18 +106,10 @@ def capture_time_map(
     t_start = _time.perf_counter()
     store = None
     if out is not None:
-        from ..batch import ChunkStore
-        from ..batch._meta import describe
-
-        meta = {"kind": "capture_time_map", "model": model.name, "grid": {
-            k: np.asarray(v).tolist() for k, v in cols.items()}, "params": params,
-            "x0": x0, "schedules": repr(schedules), "r_capture": r_capture, "t0": t0,
-            "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk, "max_steps": max_steps}
-        # a resume must match the model and the integration settings too
-        meta.update(model_fingerprint=model.fingerprint(), solver=describe(solver),
-                    conditions=[describe(c) for c in conditions],
-                    schedules=describe(schedules))
-        store = ChunkStore(f"{out}.chunks", meta, resume)
+        settings = {"params": params, "x0": x0, "schedules": schedules, "r_capture": r_capture,
+                    "t0": t0, "t1": t1, "rtol": rtol, "atol": atol, "chunk": chunk,
+                    "max_steps": max_steps, "solver": solver, "conditions": conditions}
+        store = _store(model, out, cols, settings, resume)
 
     def report(i, n, done, total_, seconds):
         if progress is not None:
@@ -154,7 +120,70 @@ def capture_time_map(
     if cat is None:  # one of several processes, not the first: process 0 writes the dataset
         return None
 
-    dims = tuple(grid)
+    ds = _dataset(model, tuple(grid), cols, shape, cat, r_capture, t0, t1, rtol, atol,
+                  _time.perf_counter() - t_start)
+    if out is not None:
+        ds.to_netcdf(out, engine="scipy")
+        store.remove()
+    return ds
+
+
+def _axis(col: np.ndarray, shape: tuple, i: int) -> np.ndarray:
+    """The values of axis ``i`` from a flattened ``ij`` meshgrid column."""
+    return col.reshape(shape)[(0,) * i + (slice(None),) + (0,) * (len(shape) - i - 1)]
+
+
+def _check(model, grid, r_capture, schedules, params, x0):
+    """The inputs checked before any work; returns ``(schedules, params, x0)`` as dicts."""
+    if model.domain is None:
+        raise ModelError(f"model {model.name!r} has no domain function: nothing to capture; "
+                         "use a model with a distance (domain=), e.g. paper3d_rt")
+    if r_capture is None:
+        raise ModelError("capture_time_map needs r_capture (the capture radius): give "
+                         "r_capture=, e.g. r_capture=1.0 (R <= 1 m for a real-time model)")
+    if not grid:
+        raise ModelError("empty grid: give at least one axis")
+    schedules = dict(schedules or {})
+    params = dict(params or {})
+    x0 = dict(x0 or {})
+    for name in grid:
+        if name in model.params:
+            if name in schedules:
+                raise ModelError(f"grid axis {name!r} is also scheduled; give one of them")
+            if name in params:
+                raise ModelError(f"grid axis {name!r} is also given in params; give one of them")
+        elif name in model.states:
+            if name in x0:
+                raise ModelError(f"grid axis {name!r} is also given in x0; give one of them")
+        else:
+            raise ModelError(
+                f"unknown grid axis {name!r} for model {model.name!r}: not a parameter "
+                f"({', '.join(model.params)}) nor a state ({', '.join(model.states)})"
+            )
+    return schedules, params, x0
+
+
+def _store(model, out, cols, st: dict, resume: bool):
+    """The checkpoint store of a map written to ``out``: a resume must match the grid, the
+    model and the integration settings ``st``."""
+    from ..batch import ChunkStore
+    from ..batch._meta import describe
+
+    meta = {"kind": "capture_time_map", "model": model.name, "grid": {
+        k: np.asarray(v).tolist() for k, v in cols.items()}, "params": st["params"],
+        "x0": st["x0"], "schedules": repr(st["schedules"]), "r_capture": st["r_capture"],
+        "t0": st["t0"], "t1": st["t1"], "rtol": st["rtol"], "atol": st["atol"],
+        "chunk": st["chunk"], "max_steps": st["max_steps"]}
+    meta.update(model_fingerprint=model.fingerprint(), solver=describe(st["solver"]),
+                conditions=[describe(c) for c in st["conditions"]],
+                schedules=describe(st["schedules"]))
+    return ChunkStore(f"{out}.chunks", meta, resume)
+
+
+def _dataset(model, dims, cols, shape, cat, r_capture, t0, t1, rtol, atol, seconds):
+    """The map's dataset from the lanes' capture times, statuses, steps and final states."""
+    import xarray as xr
+
     coords = {k: _axis(cols[k], shape, i) for i, k in enumerate(dims)}
     data = {
         "capture_time": (dims, cat["t"].reshape(shape)),
@@ -176,14 +205,6 @@ def capture_time_map(
         rtol=float(rtol),
         atol=float(atol),
         status_names=", ".join(f"{i}: {s}" for i, s in enumerate(STATUS)),
-        seconds=float(_time.perf_counter() - t_start),
+        seconds=float(seconds),
     )
-    if out is not None:
-        ds.to_netcdf(out, engine="scipy")
-        store.remove()
     return ds
-
-
-def _axis(col: np.ndarray, shape: tuple, i: int) -> np.ndarray:
-    """The values of axis ``i`` from a flattened ``ij`` meshgrid column."""
-    return col.reshape(shape)[(0,) * i + (slice(None),) + (0,) * (len(shape) - i - 1)]

@@ -213,13 +213,8 @@ def portrait_data(
         t_span = 30.0 / float(p["omega"]) if model.time == "t" and "omega" in p else 30.0
     ix, iy = model.states.index(axes[0]), model.states.index(axes[1])
 
-    # start points strictly inside the window
-    def inner(lim, n):
-        h = (lim[1] - lim[0]) / n
-        return (lim[0] + h / 2, lim[1] - h / 2, n)
-
     starts = grid_states(
-        model, {axes[0]: inner(xlim, n_starts[0]), axes[1]: inner(ylim, n_starts[1])}, fixed
+        model, {axes[0]: _inner(xlim, n_starts[0]), axes[1]: _inner(ylim, n_starts[1])}, fixed
     )
     mx, my = 0.02 * (xlim[1] - xlim[0]), 0.02 * (ylim[1] - ylim[0])
     bounds = {axes[0]: (xlim[0] - mx, xlim[1] + mx), axes[1]: (ylim[0] - my, ylim[1] + my)}
@@ -227,44 +222,12 @@ def portrait_data(
     r_c = 1e-3 * scale if model.domain is not None else None
     if r_c is not None and axes[0] in ("r", "R") and xlim[0] <= 0:
         bounds[axes[0]] = (-np.inf, xlim[1] + mx)  # r = 0 is the capture event, not a bound
-    trajs, dirs, counts = [], [], {}
-    for sign in (1.0, -1.0) if both_directions else (1.0,):
-        ts = np.linspace(0.0, sign * t_span, n_save)
-        e = ensemble(
-            model, starts, params=params, t1=sign * t_span, save_ts=ts, bounds=bounds,
-            r_capture=r_c, rtol=rtol, atol=atol,
-        )
-        for k, v in e.counts().items():
-            counts[k] = counts.get(k, 0) + v
-        ys = np.asarray(e.ys)
-        xf = np.asarray(e.x_final)
-        for lane in range(len(e)):
-            y = ys[lane][np.all(np.isfinite(ys[lane]), axis=1)]
-            end = xf[lane] if len(y) == 0 else np.asarray(model.continue_from(xf[lane], y[-1]))
-            y = np.concatenate([y, end[None]], axis=0)[:, [ix, iy]]
-            if len(y) > 1:
-                trajs.append(y)
-                dirs.append(int(sign))
-
-    fld = None
-    if model.n == 2:
-        gx = np.linspace(*inner(xlim, n_field))
-        gy = np.linspace(*inner(ylim, n_field))
-        X, Y = np.meshgrid(gx, gy)
-        pts = np.zeros((X.size, 2))
-        pts[:, ix], pts[:, iy] = X.ravel(), Y.ravel()
-        F = np.asarray(jit(jax.vmap(lambda x: model.f(x, p)))(jnp.asarray(pts)))
-        wx, wy = xlim[1] - xlim[0], ylim[1] - ylim[0]
-        U, V = F[:, ix].reshape(X.shape) / wx, F[:, iy].reshape(X.shape) / wy
-        with np.errstate(invalid="ignore", divide="ignore"):
-            norm = np.hypot(U, V)
-            ok = np.isfinite(norm) & (norm > 0)
-            U = np.where(ok, U / np.where(ok, norm, 1.0), np.nan) * wx
-            V = np.where(ok, V / np.where(ok, norm, 1.0), np.nan) * wy
-        fld = (X, Y, U, V)  # data units; unit length relative to the window
+    trajs, dirs, counts = _trajectories(model, starts, params, t_span, n_save, bounds, r_c,
+                                        rtol, atol, both_directions, ix, iy)
+    fld = _direction_field(model, p, xlim, ylim, n_field, ix, iy) if model.n == 2 else None
 
     guesses = grid_states(
-        model, {axes[0]: inner(xlim, 5), axes[1]: inner(ylim, 5)}, fixed
+        model, {axes[0]: _inner(xlim, 5), axes[1]: _inner(ylim, 5)}, fixed
     )
     eqs = []
     per = model.periodic
@@ -290,3 +253,53 @@ def portrait_data(
         time=model.time,
         status_counts=counts,
     )
+
+
+def _inner(lim, n):
+    """``n`` points strictly inside the window ``lim``, as ``(lo, hi, n)`` of a grid."""
+    h = (lim[1] - lim[0]) / n
+    return (lim[0] + h / 2, lim[1] - h / 2, n)
+
+
+def _trajectories(model, starts, params, t_span, n_save, bounds, r_c, rtol, atol,
+                  both_directions, ix, iy):
+    """The portrait's trajectories from ``starts``, forwards (and backwards) in time, each
+    projected on the two axes and continued to its last state; with the direction of each
+    and the ensembles' status counts."""
+    trajs, dirs, counts = [], [], {}
+    for sign in (1.0, -1.0) if both_directions else (1.0,):
+        ts = np.linspace(0.0, sign * t_span, n_save)
+        e = ensemble(
+            model, starts, params=params, t1=sign * t_span, save_ts=ts, bounds=bounds,
+            r_capture=r_c, rtol=rtol, atol=atol,
+        )
+        for k, v in e.counts().items():
+            counts[k] = counts.get(k, 0) + v
+        ys = np.asarray(e.ys)
+        xf = np.asarray(e.x_final)
+        for lane in range(len(e)):
+            y = ys[lane][np.all(np.isfinite(ys[lane]), axis=1)]
+            end = xf[lane] if len(y) == 0 else np.asarray(model.continue_from(xf[lane], y[-1]))
+            y = np.concatenate([y, end[None]], axis=0)[:, [ix, iy]]
+            if len(y) > 1:
+                trajs.append(y)
+                dirs.append(int(sign))
+    return trajs, dirs, counts
+
+
+def _direction_field(model, p, xlim, ylim, n_field, ix, iy):
+    """Unit arrows (relative to the window) of a 2-state field on an ``n_field`` grid."""
+    gx = np.linspace(*_inner(xlim, n_field))
+    gy = np.linspace(*_inner(ylim, n_field))
+    X, Y = np.meshgrid(gx, gy)
+    pts = np.zeros((X.size, 2))
+    pts[:, ix], pts[:, iy] = X.ravel(), Y.ravel()
+    F = np.asarray(jit(jax.vmap(lambda x: model.f(x, p)))(jnp.asarray(pts)))
+    wx, wy = xlim[1] - xlim[0], ylim[1] - ylim[0]
+    U, V = F[:, ix].reshape(X.shape) / wx, F[:, iy].reshape(X.shape) / wy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        norm = np.hypot(U, V)
+        ok = np.isfinite(norm) & (norm > 0)
+        U = np.where(ok, U / np.where(ok, norm, 1.0), np.nan) * wx
+        V = np.where(ok, V / np.where(ok, norm, 1.0), np.nan) * wy
+    return X, Y, U, V  # data units; unit length relative to the window

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._compile import filter_jit
-from ..batch import ChunkStore, Grid, GridError, default_workers, run_chunked
+from ..batch import ChunkStore, Grid, GridError, grid_workers, run_chunked
 from ..branch import (
     K_BOUNDARY,
     K_LEVEL,
@@ -60,6 +60,12 @@ def sweep_settings(max_events: int = 5) -> Settings:
         long steps (a sweep reports event values, not the curve between them; the angle
         and Newton step control still bound every step) and events refined to 1e-11
         relative (AUTO-07p refines the engagement fold to 1e-10).
+
+    A sweep needs no diagram-sized buffers: memory traffic of the point buffers is a large
+    share of the cost (a lane that needs more is flagged ``max_steps``, never silently
+    cut). On the paper's model these settings take half the main-loop and refinement
+    iterations of the diagram defaults, with the same ``eta_min`` to 2e-16 and the
+    focus/node throttle to 4e-12.
     """
     return Settings(max_steps=64, max_events=int(max_events), ds=0.05, ds_max=0.1,
                     refine_tol=1e-11)
@@ -200,8 +206,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
             see :mod:`jaxpursuit.sweeps._methods`). The variable ``method`` says which
             each point got.
         workers: chunks computed at once, in threads (default
-            :func:`jaxpursuit.batch.default_workers`: the CPU cores on a CPU backend, 1 on
-            an accelerator); the answers do not depend on it, bit for bit.
+            :func:`jaxpursuit.batch.grid_workers`: the CPU cores on a CPU backend, 1 on an
+            accelerator and in each process of a multi-process run); the answers do not
+            depend on it, bit for bit.
 
     Returns:
         an ``xarray.Dataset`` with one coordinate per grid axis and the variables
@@ -212,9 +219,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     """
     model = get_model(model)
     model.check_name(param)
-    workers = default_workers() if workers is None else workers
-    if not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise GridError(f"workers must be a whole number >= 1, got {workers!r}")
+    workers = grid_workers(workers)
     method = as_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = dict(params or {})
@@ -227,13 +232,6 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     # costs compile time and lock-step iterations
     problem = ContinuationProblem(model, param, levels, through_singular,
                                   detect=("type", "levels"))
-    # a sweep needs no diagram-sized buffers: memory traffic of the point buffers is a large
-    # share of the cost (a lane that needs more is flagged max_steps, never silently cut).
-    # It reports event values, not the curve between them, so its steps may be long
-    # (ds_max 0.1; the angle and Newton step control still bound them) and its events are
-    # refined to 1e-11 relative (AUTO-07p's engagement fold: 1e-10): on the paper's model
-    # half the main-loop iterations and refinement iterations of the diagram defaults, the
-    # same eta_min to 2e-16 and the focus/node throttle to 4e-12
     settings = settings or sweep_settings(4 + len(rec) + len(levels))
     settings.check()
     pts = grid.points()
@@ -252,19 +250,8 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         return _chunk(static, vals, fixed_a, s0, stop_a, settings)
 
     inputs = {**pts, _START: start_vals} if per_lane else pts
-    # checkpoints of a per-point start are tied to its values, not to a function's name
-    start_meta = ({"start": start_label,
-                   "sha256": hashlib.sha256(start_vals.tobytes()).hexdigest()}
-                  if per_lane else start_f)
-    meta = {"model": model.name, "param": param,
-            "start": start_meta,
-            "stop": stop_f,
-            "grid": grid.fingerprint(), "axes": list(grid.names), "fixed": fixed,
-            "record": rec, "levels": levels, "engage": [kind, engage_expr], "chunk": chunk,
-            "settings": repr(settings),
-            "through_singular": through_singular}
-    if out is not None:  # what the chunks depend on beyond the names: a resume must match it
-        meta["model_fingerprint"] = model.fingerprint()
+    plan = SweepPlan(model, param, grid, fixed, rec, kind, engage_expr, float(available),
+                     str(start_label) if per_lane else start_f, stop_f)
     starts = start_vals if per_lane else np.full(grid.size, start_f)
     seeded = isinstance(method, Seeded) and any(L > method.stride + 1 for L in grid.shape)
     if seeded:
@@ -290,7 +277,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         res, starts, how = seeded_run(method, model, chunk_fn, located_fn, inputs, starts,
                                       grid.shape, chunk, progress, restart_fn, rec, workers)
     else:
-        store = ChunkStore(f"{out}.chunks", meta, resume) if out is not None else None
+        store = None if out is None else ChunkStore(
+            f"{out}.chunks", _store_meta(plan, levels, chunk, settings, through_singular,
+                                         start_vals), resume)
         res = run_chunked(chunk_fn, inputs, chunk, store=store, progress=progress, jit=False,
                           workers=workers)
         if res is None:  # one of several processes, not the first: process 0 writes it
@@ -301,14 +290,25 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
         how = np.zeros(grid.size, np.int8)
         stride = 1
 
-    plan = SweepPlan(model, param, grid, fixed, rec, kind, engage_expr, float(available),
-                     str(start_label) if per_lane else start_f, stop_f)
     ds = dataset(plan, res, how, starts, "seeded" if seeded else "branch", stride)
     if out is not None:
         ds.to_netcdf(out, engine="scipy")
         if store is not None:
             store.remove()
     return ds
+
+
+def _store_meta(plan: SweepPlan, levels, chunk, settings, through_singular, start_vals):
+    """What a sweep's chunks depend on: a resume must match it (the model's fingerprint
+    included; a per-point start by the hash of its values, not by a function's name)."""
+    start = ({"start": plan.start, "sha256": hashlib.sha256(start_vals.tobytes()).hexdigest()}
+             if plan.per_lane else plan.start)
+    return {"model": plan.model.name, "param": plan.param, "start": start, "stop": plan.stop,
+            "grid": plan.grid.fingerprint(), "axes": list(plan.grid.names),
+            "fixed": plan.fixed, "record": plan.rec, "levels": levels,
+            "engage": [plan.kind, plan.engage_expr], "chunk": chunk,
+            "settings": repr(settings), "through_singular": through_singular,
+            "model_fingerprint": plan.model.fingerprint()}
 
 
 def _check_axes(model, param: str, grid: Grid, fixed: dict) -> None:
