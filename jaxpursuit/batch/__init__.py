@@ -42,9 +42,8 @@ from ._store import (
 )
 
 __all__ = ["Grid", "parse_axis", "ChunkStore", "run_chunked", "default_workers", "grid_workers",
-           "GridError",
-           "IncompleteRun", "initialize", "is_main_process", "missing_chunks", "StoreError",
-           "StoreLocked", "CorruptChunk", "break_lock"]
+           "GridError", "IncompleteRun", "initialize", "is_main_process", "missing_chunks",
+           "StoreError", "StoreLocked", "CorruptChunk", "break_lock"]
 
 
 def parse_axis(text: str, log: bool = False) -> tuple[str, np.ndarray]:
@@ -130,6 +129,29 @@ class Grid:
     def points(self) -> dict[str, np.ndarray]:
         mesh = np.meshgrid(*self.axes.values(), indexing="ij")
         return {k: m.ravel() for k, m in zip(self.axes, mesh)}
+
+    def check_parameters(self, model, param: str, fixed: dict, sample: str) -> None:
+        """For a run that continues ``param`` of ``model`` at every grid point: every axis
+        a parameter of the model, neither ``param`` nor one of the ``fixed`` ones, its
+        values in range; ``param`` not fixed; the fixed values valid. ``sample`` names
+        the way to sample ``param`` instead (``"--record (record=)"``). Raises
+        :class:`GridError` (or the model's ``ModelError``) before any work."""
+        for name in self.names:
+            if name not in model.params:
+                raise GridError(f"grid axis {name!r} is not a parameter of model "
+                                f"{model.name!r}; its parameters are: "
+                                f"{', '.join(model.params)}")
+            if name == param:
+                raise GridError(f"grid axis {name!r} is the continuation parameter; use "
+                                f"{sample} to sample it")
+            if name in fixed:
+                raise GridError(f"parameter {name!r} is both a grid axis and fixed with "
+                                "--set; give one of them")
+            model.check_value(name, self.axes[name])
+        if param in fixed:
+            raise GridError(f"parameter {param!r} is the continuation parameter, not --set: "
+                            "give its range with --from/--to (start=, stop=)")
+        model.parameters(fixed)  # checks names and ranges
 
     def fingerprint(self) -> str:
         h = hashlib.sha256()

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..batch import ChunkStore, Grid, GridError, grid_workers, run_chunked
+from ..batch import ChunkStore, Grid, grid_workers, run_chunked
 from ..branch import EVENT_KINDS, STATUS, Settings, continuation_batch
 from ..models import ModelError, get_model
 from ._flow import check_method, flow
@@ -84,8 +84,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     workers = grid_workers(workers)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = {k: float(v) for k, v in (params or {}).items()}
-    _check_axes(model, param, grid, fixed)
-    model.parameters(fixed)
+    grid.check_parameters(model, param, fixed, "at=")
     at = [float(v) for v in np.atleast_1d(np.asarray(at, float))]
     if not all(math.isfinite(v) for v in at):
         raise ModelError(f"at = {at}: give finite values of {param!r}")
@@ -167,16 +166,6 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     if out is not None:
         ds.to_netcdf(out)
     return ds
-
-
-def _check_axes(model, param, grid, fixed) -> None:
-    for name in grid.names:
-        if name not in model.params or name == param:
-            raise GridError(f"grid axis {name!r} must be a parameter of {model.name!r} other "
-                            f"than {param!r}; its parameters are: {', '.join(model.params)}")
-        if name in fixed:
-            raise GridError(f"parameter {name!r} is both a grid axis and fixed; give one")
-        model.check_value(name, grid.axes[name])
 
 
 def _first_cycles(model, param, guess, pts, defaults, steps, segments, method):

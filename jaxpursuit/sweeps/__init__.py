@@ -223,7 +223,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     method = as_method(method)
     grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
     fixed = dict(params or {})
-    _check_axes(model, param, grid, fixed)
+    grid.check_parameters(model, param, fixed, "--record (record=)")
     rec = [] if record is None else [float(v) for v in np.atleast_1d(record)]
     kind, engage_expr = engagement_condition(model, engage)
     levels, engage_idx, rec_idx = _sweep_levels(model, param, kind, engage_expr, rec)
@@ -309,26 +309,6 @@ def _store_meta(plan: SweepPlan, levels, chunk, settings, through_singular, star
             "engage": [plan.kind, plan.engage_expr], "chunk": chunk,
             "settings": repr(settings), "through_singular": through_singular,
             "model_fingerprint": plan.model.fingerprint()}
-
-
-def _check_axes(model, param: str, grid: Grid, fixed: dict) -> None:
-    """Every grid axis a parameter of the model, neither the continued one nor fixed, its
-    values in range; the fixed values valid."""
-    for name in grid.names:
-        if name not in model.params:
-            raise GridError(f"grid axis {name!r} is not a parameter of model {model.name!r}; "
-                            f"its parameters are: {', '.join(model.params)}")
-        if name == param:
-            raise GridError(f"grid axis {name!r} is the continuation parameter; use "
-                            "--record to sample it")
-        if name in fixed:
-            raise GridError(f"parameter {name!r} is both a grid axis and fixed with --set; "
-                            "give one of them")
-        model.check_value(name, grid.axes[name])
-    if param in fixed:
-        raise GridError(f"parameter {param!r} is the continuation parameter, not --set: give "
-                        "its range with --from/--to (start=, stop=)")
-    model.parameters(fixed)  # checks names and ranges
 
 
 def _sweep_levels(model, param: str, kind: str, engage_expr, rec: list):
