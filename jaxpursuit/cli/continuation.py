@@ -100,9 +100,42 @@ def _max_steps_hint(branch, start: float, stop: float, max_steps: int, ds_max: f
             f"about {ds_max * factor:.3g})")
 
 
+def _report(args, model, branch, first, ds_max: float) -> None:
+    """Print the branch's outcome and events, and write the files asked for (the figure
+    shows the first branch too after a switch)."""
+    from ..branch import MAX_STEPS
+
+    status = int(branch.status)
+    hint = _max_steps_hint(branch, args.start, args.stop, args.max_steps, ds_max) \
+        if status == MAX_STEPS else ""
+    print(f"{branch.message}{hint}; {int(branch.count)} points, "
+          f"{int(branch.stats['rejected'])} rejected steps, "
+          f"{int(branch.stats['newton_iterations'])} Newton iterations")
+    events = branch.event_list()
+    for e in events:
+        extra = f" ({e['expr']})" if "expr" in e else ""
+        state = ", ".join(f"{k}={v:.10g}" for k, v in e["state"].items())
+        print(f"  {e['kind']}{extra}: {args.param}={e['param']:.12g}  {state}"
+              f"{'' if e['converged'] else '  [not converged]'}")
+    wrote = []
+    if args.out:
+        branch.to_csv(args.out)
+        wrote.append(args.out)
+    if args.events:
+        write_json(args.events, events)
+        wrote.append(args.events)
+    if args.plot:
+        from ..plot import bifurcation_diagram
+
+        bifurcation_diagram([first, branch] if first is not None else branch, model=model,
+                            path=args.plot)
+        wrote.append(args.plot)
+    if wrote:
+        print("wrote " + ", ".join(wrote))
+
+
 def cmd_continue(args) -> int:
     from ..branch import (
-        MAX_STEPS,
         START_FAILED,
         Settings,
         continuation,
@@ -155,32 +188,7 @@ def cmd_continue(args) -> int:
         print("error: the branch could not start: " + status_message(status) + hint,
               file=sys.stderr)
         return 2
-    hint = _max_steps_hint(branch, args.start, args.stop, args.max_steps, ds_max) \
-        if status == MAX_STEPS else ""
-    print(f"{branch.message}{hint}; {int(branch.count)} points, "
-          f"{int(branch.stats['rejected'])} rejected steps, "
-          f"{int(branch.stats['newton_iterations'])} Newton iterations")
-    events = branch.event_list()
-    for e in events:
-        extra = f" ({e['expr']})" if "expr" in e else ""
-        state = ", ".join(f"{k}={v:.10g}" for k, v in e["state"].items())
-        print(f"  {e['kind']}{extra}: {args.param}={e['param']:.12g}  {state}"
-              f"{'' if e['converged'] else '  [not converged]'}")
-    wrote = []
-    if args.out:
-        branch.to_csv(args.out)
-        wrote.append(args.out)
-    if args.events:
-        write_json(args.events, events)
-        wrote.append(args.events)
-    if args.plot:
-        from ..plot import bifurcation_diagram
-
-        bifurcation_diagram([first, branch] if first is not None else branch, model=model,
-                            path=args.plot)
-        wrote.append(args.plot)
-    if wrote:
-        print("wrote " + ", ".join(wrote))
+    _report(args, model, branch, first, ds_max)
     return 0
 
 

@@ -85,46 +85,15 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
             eqs.append(jnp.select(pick, vals, jnp.nan)[None])
         return jnp.concatenate(eqs)
 
-    margins = []
-    for name in frees:
-        ps = model.params[name]
-        lg = name in logs
-        j = n + frees.index(name)
-        if not lg and ps.lower > -math.inf:
-            margins.append(lambda y, j=j, lo=ps.lower: y[j] - lo)
-        if ps.upper < math.inf:
-            margins.append(lambda y, j=j, hi=ps.upper, lg=lg:
-                           hi - (jnp.exp(y[j]) if lg else y[j]))
-    dom_model = None if spec.regular else model.domain
-
-    def domain(y, q):
-        vals = [m(y) for m in margins]
-        if dom_model is not None:
-            x, qq = unpack(y, q)
-            vals.append(dom_model(x, qq))
-        out = vals[0]
-        for v in vals[1:]:
-            out = jnp.minimum(out, v)
-        return out
-
-    params = {}
-    for k, ps in model.params.items():
-        if k in frees:
-            continue
-        if k == cont and cont in logs:
-            params[cname] = Param(math.log(ps.default), "log " + ps.unit, f"log of {k}")
-        else:
-            params[k] = ps
-    if switch:
-        params[LIMIT] = Param(0.0, "-", "the index of the imposed limit", 0.0,
-                              float(len(switch) - 1))
+    domain = _domain(model, spec, frees, logs, unpack)
+    params = _params(model, frees, cont, logs, switch)
     states = model.states + tuple(coord_name(k, k in logs) for k in frees)
     units = model.state_units + tuple(("log " if k in logs else "") + model.params[k].unit
                                       for k in frees)
     periodic = dict(model.periodic)
     aug = Model(
         f"{model.name}[{spec.label} in {','.join(frees)};{cont}]", f_aug, states, params,
-        domain=domain if (margins or dom_model is not None) else None,
+        domain=domain,
         guess=tuple(model.guess) + (1.0,) * len(frees), state_units=units, time=model.time,
         description=f"curve of the {spec.label} of {model.name}", periodic=periodic,
     )
@@ -143,3 +112,52 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
     levels += [Level(lev.expr, on_aug(masked(i, lev.fn)), lev.touch)
                for i, lev in enumerate(switch)]
     return aug, tuple(levels)
+
+
+def _domain(model: Model, spec: EventSpec, frees: tuple, logs: frozenset, unpack):
+    """The augmented model's domain: the free parameters' bounds and, unless the event is
+    located on the regular field, the model's own domain (``None`` where neither)."""
+    n = model.n
+    margins = []
+    for name in frees:
+        ps = model.params[name]
+        lg = name in logs
+        j = n + frees.index(name)
+        if not lg and ps.lower > -math.inf:
+            margins.append(lambda y, j=j, lo=ps.lower: y[j] - lo)
+        if ps.upper < math.inf:
+            margins.append(lambda y, j=j, hi=ps.upper, lg=lg:
+                           hi - (jnp.exp(y[j]) if lg else y[j]))
+    dom_model = None if spec.regular else model.domain
+    if not margins and dom_model is None:
+        return None
+
+    def domain(y, q):
+        vals = [m(y) for m in margins]
+        if dom_model is not None:
+            x, qq = unpack(y, q)
+            vals.append(dom_model(x, qq))
+        out = vals[0]
+        for v in vals[1:]:
+            out = jnp.minimum(out, v)
+        return out
+
+    return domain
+
+
+def _params(model: Model, frees: tuple, cont: str, logs: frozenset, switch: tuple) -> dict:
+    """The augmented model's parameters: the model's less the free ones, the continued
+    one as its log where it is continued in log, and :data:`LIMIT` with a switch."""
+    cname = coord_name(cont, cont in logs)
+    params = {}
+    for k, ps in model.params.items():
+        if k in frees:
+            continue
+        if k == cont and cont in logs:
+            params[cname] = Param(math.log(ps.default), "log " + ps.unit, f"log of {k}")
+        else:
+            params[k] = ps
+    if switch:
+        params[LIMIT] = Param(0.0, "-", "the index of the imposed limit", 0.0,
+                              float(len(switch) - 1))
+    return params

@@ -409,13 +409,11 @@ def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, lim
     values, evs = _collect(model, spec, prob, aug, B, logs, frees, p2, rest, (p1, p2))
     for k, v in held.items():
         values[k] = np.full(len(values[p1]), v)
-    status = tuple(int(s) for s in np.asarray(B.status))
-    cur = Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
-                held=held, status=status, events=evs, limit=limit)
     base = {k: v for k, v in rest.items() if k in model.params}  # the model's own
-    cur.extra_columns = _extra_columns(model, spec, values, base, frees, p2)
-    cur._fixed, cur._spec = base, spec
-    return cur
+    return Curve(model=model.name, params=(p1, p2), values=values, event=spec.label,
+                 held=held, events=evs, limit=limit,
+                 extra_columns=_extra_columns(model, spec, values, base, frees, p2),
+                 branch=B, spec=spec, base=base)
 
 
 @functools.lru_cache(maxsize=64)
@@ -451,7 +449,5 @@ def limit_curve(model, spec, limit, params, branch, hold, x, vals, fixed, c0, lo
     free_vals = {p1: vals[p1], branch: float(hold) if limit == "thrust" else vals[branch]}
     prob, aug, B, logs, _ = _run_halves(model, spec, frees, p2, tuple(levels), x, free_vals,
                                         fixed, c0, lo, hi, settings, switch)
-    cur = _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held,
-                      "thrust" if limit == "thrust" and branch == "eta" else limit)
-    cur._branch, cur._hold = branch, float(hold)
-    return cur
+    return _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held,
+                       "thrust" if limit == "thrust" and branch == "eta" else limit)

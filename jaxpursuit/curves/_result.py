@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .. import _tables
 from ..branch import STATUS, status_message
 
@@ -19,7 +21,11 @@ class Curve:
     ``event`` (what is continued), ``held`` (parameters fixed along it), ``status``
     (of the two halves, from the start towards the lower and the upper end of the range),
     ``events`` (dicts: ``kind``, the parameter values, the state, ``converged``),
-    ``limit`` (for an engagement boundary: ``thrust`` or the constraint that binds).
+    ``limit`` (for an engagement boundary: ``thrust`` or the constraint that binds),
+    ``branch`` (the engine's :class:`jaxpursuit.Branch` of the augmented problem whose
+    points the curve is: its two halves as a batch of two, lower then upper, in the
+    augmented states and the continued coordinate), ``spec`` (the event as located) and
+    ``base`` (the model's own parameters held along the curve).
     """
 
     model: str
@@ -27,14 +33,22 @@ class Curve:
     values: dict
     event: str
     held: dict
-    status: tuple
     events: list = field(default_factory=list)
     limit: str | None = None
     extra_columns: dict = field(default_factory=dict)
+    branch: object = None
+    spec: object = None
+    base: dict = field(default_factory=dict)
 
     @property
     def n_points(self) -> int:
         return len(next(iter(self.values.values())))
+
+    @property
+    def status(self) -> tuple[int, int]:
+        """The two halves' status codes (:class:`jaxpursuit.BranchStatus`), lower then
+        upper: those of :attr:`branch`."""
+        return tuple(int(c) for c in np.asarray(self.branch.status))
 
     @property
     def status_names(self) -> tuple[str, str]:

@@ -32,6 +32,49 @@ def _first(ev, mask):
     return jnp.argmax(valid, axis=-1), jnp.any(valid, axis=-1)
 
 
+def _first_param(ev, mask):
+    """Per lane: the parameter of the first event where ``mask`` holds, NaN where none."""
+    j, has = _first(ev, mask)
+    return jnp.where(has, jnp.take_along_axis(ev.param, j[:, None], 1)[:, 0], jnp.nan)
+
+
+def _cycle_at(model, param, value, ev, level, base_p, segments, k_seg, method):
+    """Per lane: the period and the state range over the orbit of the cycle recorded by
+    the level event ``level`` (``param = value``); NaN where the family does not reach it."""
+    j, has = _first(ev, (ev.kind == _LEVEL) & (ev.level == level))
+    u = jnp.take_along_axis(ev.x, j[:, None, None], 1)[:, 0]
+    n = model.n
+
+    def orbit(u, p):
+        xs, T = _unpack(u, n, segments)
+        pp = model.parameters({**p, param: value})
+        tr = jax.vmap(lambda y: flow(model.f, y, T / segments, pp, k_seg,
+                                     record=True, method=method)[1])(xs)
+        tr = tr.reshape(-1, n)
+        return T, tr.min(0), tr.max(0)
+
+    T, mn, mx = jax.vmap(orbit)(u, base_p)
+    return (jnp.where(has, T, jnp.nan), jnp.where(has[:, None], mn, jnp.nan),
+            jnp.where(has[:, None], mx, jnp.nan))
+
+
+def _check(model, param, method, grid, log, params, at, guess):
+    """The arguments of :func:`sweep_cycles` checked before any work: returns the grid,
+    the fixed parameters and the recorded values of ``param``."""
+    model.check_name(param)
+    check_method(method)
+    grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
+    fixed = {k: float(v) for k, v in (params or {}).items()}
+    grid.check_parameters(model, param, fixed, "at=")
+    at = [float(v) for v in np.atleast_1d(np.asarray(at, float))]
+    if not all(math.isfinite(v) for v in at):
+        raise ModelError(f"at = {at}: give finite values of {param!r}")
+    if not callable(guess):
+        raise ModelError("guess must be a function of a grid point's parameters returning "
+                         "a CycleGuess (e.g. lambda p: cycles.from_hopf(...))")
+    return grid, fixed, at
+
+
 def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, log=(),
                  steps: int = 200, segments: int = 1, method: str = "rk8",
                  period_doubling: bool | None = None, bounds=None,
@@ -79,19 +122,9 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     from ._family import _cycle_levels, _problem
 
     model = get_model(model)
-    model.check_name(param)
-    check_method(method)
+    grid, fixed, at = _check(model, param, method, grid, log, params, at, guess)
     workers = grid_workers(workers)
-    grid = grid if isinstance(grid, Grid) else Grid(grid, log=log)
-    fixed = {k: float(v) for k, v in (params or {}).items()}
-    grid.check_parameters(model, param, fixed, "at=")
-    at = [float(v) for v in np.atleast_1d(np.asarray(at, float))]
-    if not all(math.isfinite(v) for v in at):
-        raise ModelError(f"at = {at}: give finite values of {param!r}")
-    if not callable(guess):
-        raise ModelError("guess must be a function of a grid point's parameters returning "
-                         "a CycleGuess (e.g. lambda p: cycles.from_hopf(...))")
-    n, nn = model.n, model.n * segments + 1
+    nn = model.n * segments + 1
     pts = grid.points()
     defaults = {k: float(v) for k, v in model.parameters(fixed).items()}
     ok, starts, U0, X, V, first_error = _first_cycles(model, param, guess, pts, defaults,
@@ -117,32 +150,15 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         b = continuation_batch(prob, vals["_start"], stop_a, params=q, x0=x0,
                                settings=settings, bounds=lo_hi)
         ev = b.events
-        out = {"status": b.status, "n_cycles": b.count}
-        j, has = _first(ev, ev.kind == _FOLD)
-        out["fold"] = jnp.where(has, jnp.take_along_axis(ev.param, j[:, None], 1)[:, 0],
-                                jnp.nan)
+        out = {"status": b.status, "n_cycles": b.count,
+               "fold": _first_param(ev, ev.kind == _FOLD)}
         if pd_on:
-            j, has = _first(ev, (ev.kind == _LEVEL) & (ev.level == len(at)))
-            out["period_doubling"] = jnp.where(
-                has, jnp.take_along_axis(ev.param, j[:, None], 1)[:, 0], jnp.nan)
+            out["period_doubling"] = _first_param(
+                ev, (ev.kind == _LEVEL) & (ev.level == len(at)))
         base_p = {k: v for k, v in q.items() if k in model.params}
         for a, v in enumerate(at):
-            j, has = _first(ev, (ev.kind == _LEVEL) & (ev.level == a))
-            u = jnp.take_along_axis(ev.x, j[:, None, None], 1)[:, 0]
-
-            def orbit(u, p, value=v):
-                xs, T = _unpack(u, n, segments)
-                pp = model.parameters({**p, param: value})
-                tr = jax.vmap(lambda y: flow(model.f, y, T / segments, pp, k_seg,
-                                             record=True, method=method)[1])(xs)
-                tr = tr.reshape(-1, n)
-                return T, tr.min(0), tr.max(0)
-
-            T, mn, mx = jax.vmap(orbit)(u, base_p)
-            nan = jnp.nan
-            out[f"period@{a}"] = jnp.where(has, T, nan)
-            out[f"min@{a}"] = jnp.where(has[:, None], mn, nan)
-            out[f"max@{a}"] = jnp.where(has[:, None], mx, nan)
+            out[f"period@{a}"], out[f"min@{a}"], out[f"max@{a}"] = _cycle_at(
+                model, param, v, ev, a, base_p, segments, k_seg, method)
         return out
 
     inputs = {**{k: v for k, v in pts.items()}, **sec, "_start": starts,

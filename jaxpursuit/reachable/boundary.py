@@ -57,7 +57,7 @@ def boundary(model, params=("a", "omega"), *, param="eta", engage=None, start=No
 def _on_boundary(model, cur, branch, hold, tol=1e-9):
     """Per point of a limit curve: whether every other limit holds there (the point is on
     the boundary of the reachable set, not beyond a corner)."""
-    q = {k: jnp.asarray(v, jnp.float64) for k, v in model.parameters(cur._fixed).items()}
+    q = {k: jnp.asarray(v, jnp.float64) for k, v in model.parameters(cur.base).items()}
     n = cur.n_points
     cols = {k: jnp.asarray(v) for k, v in cur.values.items() if k in model.params}
     X = jnp.asarray(np.stack([cur.values[s] for s in model.states], axis=1))
@@ -108,7 +108,7 @@ def reachable_boundary(model, params=("a", "omega"), *, param="eta", engage=None
                      available=available, at=at, range=range, settings=settings)
     p1, p2 = params
     fixed_all = {k: float(v) for k, v in model.parameters(at or {}).items()}
-    spec = first._spec  # the event as located for the first curve
+    spec = first.spec  # the event as located for the first curve
     lo, hi = range if range is not None else default_range(model, p2, fixed_all[p2])
     settings = settings or curve_settings()
     segs = [first]

@@ -93,15 +93,12 @@ def capture_time_map(
             centre = centre_state(model, p_chunk)
             given.update({s: np.broadcast_to(np.asarray(centre[s], float), (chunk,))
                           for s in missing})
-        e = ensemble(
+        lanes_ds = ensemble(
             model, given, params=p_chunk, schedules=schedules, t0=t0, t1=t1,
             r_capture=r_capture, conditions=conditions, rtol=rtol, atol=atol, solver=solver,
             max_steps=max_steps,
-        )
-        status = np.asarray(e.status)
-        return {"t": np.where(status == CAPTURED, np.asarray(e.event_t), np.nan),
-                "status": status, "steps": np.asarray(e.num_steps),
-                "x": np.asarray(e.x_final)}
+        ).to_xarray()
+        return {k: lanes_ds[k].values for k in _lane_variables(model)}
 
     t_start = _time.perf_counter()
     store = None
@@ -173,25 +170,36 @@ def _store(model, out, cols, st: dict, resume: bool):
         k: np.asarray(v).tolist() for k, v in cols.items()}, "params": st["params"],
         "x0": st["x0"], "schedules": repr(st["schedules"]), "r_capture": st["r_capture"],
         "t0": st["t0"], "t1": st["t1"], "rtol": st["rtol"], "atol": st["atol"],
-        "chunk": st["chunk"], "max_steps": st["max_steps"]}
+        "chunk": st["chunk"], "max_steps": st["max_steps"],
+        "variables": list(_lane_variables(model))}
     meta.update(model_fingerprint=model.fingerprint(), solver=describe(st["solver"]),
                 conditions=[describe(c) for c in st["conditions"]],
                 schedules=describe(st["schedules"]))
     return ChunkStore(f"{out}.chunks", meta, resume)
 
 
+def _lane_variables(model) -> tuple:
+    """The variables of an ensemble's dataset (:meth:`Ensemble.to_xarray`, one value per
+    lane) that a capture map keeps."""
+    return ("status", "event_t", "num_steps") + tuple(f"{s}_final" for s in model.states)
+
+
 def _dataset(model, dims, cols, shape, cat, r_capture, t0, t1, rtol, atol, seconds):
-    """The map's dataset from the lanes' capture times, statuses, steps and final states."""
+    """The map's dataset from its lanes' ensemble variables (:func:`_lane_variables`, in
+    grid order): the capture time (the event time of a captured lane), the status, the
+    steps and the final states, over the grid."""
     import xarray as xr
 
     coords = {k: _axis(cols[k], shape, i) for i, k in enumerate(dims)}
+    status = cat["status"]
     data = {
-        "capture_time": (dims, cat["t"].reshape(shape)),
-        "status": (dims, cat["status"].reshape(shape).astype(np.int8)),
-        "num_steps": (dims, cat["steps"].reshape(shape).astype(np.int32)),
+        "capture_time": (dims, np.where(status == CAPTURED, cat["event_t"], np.nan)
+                         .reshape(shape)),
+        "status": (dims, status.reshape(shape).astype(np.int8)),
+        "num_steps": (dims, cat["num_steps"].reshape(shape).astype(np.int32)),
     }
-    for i, s in enumerate(model.states):
-        data[f"final_{s}"] = (dims, cat["x"][:, i].reshape(shape))
+    for s in model.states:
+        data[f"final_{s}"] = (dims, cat[f"{s}_final"].reshape(shape))
     ds = xr.Dataset(data, coords=coords)
     ds["capture_time"].attrs.update(
         units="s" if model.time == "t" else "-",

@@ -162,6 +162,17 @@ def _restart_below(static, res, pts, starts, stop, fixed_a, settings, chunk, fac
     return starts
 
 
+def _check_seeded(resume: bool):
+    """The seeded method runs in one process without checkpoints: refuse the others."""
+    from ..batch import _distributed
+
+    if resume or _distributed.process_count() > 1:
+        raise GridError("method='seeded' runs in one process and keeps no checkpoints "
+                        "(its phases take seconds where the branches take minutes): "
+                        "drop resume (--resume), or use method='branch' (--method "
+                        "branch) for a resumable or multi-process run")
+
+
 def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
           record=None, engage: str | None = None, available: float = 1.0,
           chunk: int = 4096, out=None, resume: bool = False, progress=True,
@@ -225,6 +236,9 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     fixed = dict(params or {})
     grid.check_parameters(model, param, fixed, "--record (record=)")
     rec = [] if record is None else [float(v) for v in np.atleast_1d(record)]
+    seeded = isinstance(method, Seeded) and any(L > method.stride + 1 for L in grid.shape)
+    if seeded:
+        _check_seeded(resume)
     kind, engage_expr = engagement_condition(model, engage)
     levels, engage_idx, rec_idx = _sweep_levels(model, param, kind, engage_expr, rec)
     # only the detectors whose events a sweep reports (the engagement level or boundary,
@@ -253,15 +267,7 @@ def sweep(model, param: str, start, stop: float, grid, *, params=None, log=(),
     plan = SweepPlan(model, param, grid, fixed, rec, kind, engage_expr, float(available),
                      str(start_label) if per_lane else start_f, stop_f)
     starts = start_vals if per_lane else np.full(grid.size, start_f)
-    seeded = isinstance(method, Seeded) and any(L > method.stride + 1 for L in grid.shape)
     if seeded:
-        from ..batch import _distributed
-
-        if resume or _distributed.process_count() > 1:
-            raise GridError("method='seeded' runs in one process and keeps no checkpoints "
-                            "(its phases take seconds where the branches take minutes): "
-                            "drop resume (--resume), or use method='branch' (--method "
-                            "branch) for a resumable or multi-process run")
         store, stride = None, method.stride
 
         def restart_fn(r, lanes):
