@@ -1,6 +1,7 @@
 """The ``cycles`` command: a family of periodic orbits in one parameter, from a Hopf point
 of the equilibrium branch or from a simulated orbit, with Floquet multipliers, folds of
-cycles and period doublings (optionally switching onto the doubled cycles)."""
+cycles, period doublings and branch points of cycles (optionally switching onto the
+doubled cycles, or onto the other family at a branch point)."""
 
 from __future__ import annotations
 
@@ -37,12 +38,16 @@ def _summary(cb, param: str, name: str) -> None:
     st = np.asarray(cb.stable)
     msg = ("period_unbounded: the period reached --max-period" if cb.status == "period_unbounded"
            else cb.branch.message)
+    lo, hi = float(cb.param.min()), float(cb.param.max())
+    turns = "" if {lo, hi} == {float(cb.param[0]), float(cb.param[-1])} \
+        else f" (in [{lo:.10g}, {hi:.10g}])"
     print(f"{name}: {msg}; {n} cycles, {param} from {cb.param[0]:.10g} to "
-          f"{cb.param[-1]:.10g}, period {cb.period[0]:.10g} to {cb.period[-1]:.10g}, "
+          f"{cb.param[-1]:.10g}{turns}, period {cb.period[0]:.10g} to {cb.period[-1]:.10g}, "
           f"{int(st.sum())} stable; largest |trivial multiplier - 1| = "
           f"{float(np.max(cb.trivial_error)):.1e}")
     for kind, evs in (("fold of cycles", cb.folds), ("period doubling", cb.period_doublings),
-                      ("Neimark-Sacker", cb.neimark_sackers)):
+                      ("Neimark-Sacker", cb.neimark_sackers),
+                      ("branch point of cycles", cb.branch_points)):
         for e in evs:
             T = list(e["state"].values())[-1]
             extra = f"  angle={e['angle']:.10g}" if "angle" in e else ""
@@ -56,6 +61,8 @@ def _check_args(args) -> None:
         raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
     if args.hopf is not None and args.hopf < 1:
         raise ParseError(f"--hopf counts from 1, got {args.hopf}")
+    if args.switch is not None and args.switch < 1:
+        raise ParseError(f"--switch counts branch points of cycles from 1, got {args.switch}")
     if args.steps < 8 or args.segments < 1 or args.steps < args.segments:
         raise ParseError(f"need --steps >= 8 and 1 <= --segments <= --steps, got "
                          f"{args.steps}, {args.segments}")
@@ -92,7 +99,7 @@ def _first_cycle(args, model, sets, eq, orbit, lo, hi):
     return guess, end
 
 
-def _write(args, model, eq, families, state) -> None:
+def _write(args, model, eq, families, state, names) -> None:
     """``--out`` (the cycles' rows), ``--events`` and ``--plot``."""
     wrote = []
     if args.out:
@@ -103,7 +110,8 @@ def _write(args, model, eq, families, state) -> None:
             "equilibria": eq.event_list() if eq is not None and int(eq.count) else [],
             "cycles": [{"family": i + 1, "folds": cb.folds,
                         "period_doublings": cb.period_doublings,
-                        "neimark_sackers": cb.neimark_sackers}
+                        "neimark_sackers": cb.neimark_sackers,
+                        "branch_points": cb.branch_points}
                        for i, cb in enumerate(families)]})
         wrote.append(args.events)
     if args.plot:
@@ -111,7 +119,7 @@ def _write(args, model, eq, families, state) -> None:
 
         cycle_diagram(eq if eq is not None and int(eq.count) else None, families, state,
                       model=model, path=args.plot,
-                      names=["cycles", "doubled cycles"][: len(families)])
+                      names=names)
         wrote.append(args.plot)
     if wrote:
         print("wrote " + ", ".join(wrote))
@@ -163,13 +171,29 @@ def cmd_cycles(args) -> int:
                                 steps=args.steps, segments=args.segments, method=args.method,
                                 bounds=(lo, hi), max_period=args.max_period)]
     _summary(families[0], args.param, "cycles")
+    names = ["cycles"]
     if args.doubling and families[0].period_doublings:
         pd = families[0].period_doublings[0]
         say(f"switching onto the doubled cycles at {args.param} = {pd['param']:.10g}")
         families.append(continue_cycles(model, args.param, pd, end, settings=settings,
                                         bounds=(lo, hi), max_period=args.max_period))
-        _summary(families[1], args.param, "doubled cycles")
-    _write(args, model, eq, families, state)
+        names.append("doubled cycles")
+        _summary(families[-1], args.param, names[-1])
+    if args.switch is not None:
+        bps = families[0].branch_points
+        if len(bps) < args.switch:
+            raise ParseError(f"the family has {len(bps)} branch point(s) of cycles, not "
+                             f"{args.switch}: widen --from/--to")
+        bp = bps[args.switch - 1]
+        say(f"switching at the branch point of cycles {args.param} = {bp['param']:.10g} "
+            "onto the other family, on both sides of the point")
+        for side, direction in (("one side", 1), ("other side", -1)):
+            families.append(continue_cycles(model, args.param, bp, end, settings=settings,
+                                            direction=direction, bounds=(lo, hi),
+                                            max_period=args.max_period))
+            names.append(f"switched cycles, {side}")
+            _summary(families[-1], args.param, names[-1])
+    _write(args, model, eq, families, state, names)
     return 0 if len(families[0].param) else 2
 
 
@@ -209,6 +233,9 @@ def register(sub) -> None:
                    help="with --orbit: the longest time searched for a return (100)")
     c.add_argument("--doubling", action="store_true",
                    help="switch onto the doubled cycles at the first period doubling")
+    c.add_argument("--switch", type=int, default=None, metavar="K",
+                   help="switch at the K-th branch point of cycles onto the other family "
+                   "(continued from it on both sides: two more families)")
     c.add_argument("--max-period", type=float, default=None,
                    help="end the family where its period reaches this (the approach to a "
                    "homoclinic orbit)")

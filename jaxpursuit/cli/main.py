@@ -1,8 +1,9 @@
 """The ``jaxpursuit`` command line: the parser of every command and :func:`main`.
 
 Each command lives in its own module of this package (``continuation``, ``sweep``,
-``cycles``, ``curves``, ``simulate``, ``reproduce``) with a ``register(subparsers)`` function; what
-they share is in :mod:`jaxpursuit.cli._common`. No numerics here.
+``cycles``, ``cycle_sweep``, ``curves``, ``simulate``, ``reproduce``) with a
+``register(subparsers)`` function; what they share is in :mod:`jaxpursuit.cli._common`.
+No numerics here.
 """
 
 from __future__ import annotations
@@ -10,13 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import continuation, curves, cycles, reproduce, simulate, sweep
+from . import continuation, curves, cycle_sweep, cycles, reproduce, simulate, sweep
 from ._common import QUIET, ParseError
 
 __all__ = ["main", "build_parser"]
 
 #: The command modules, in the order of ``jaxpursuit --help``.
-COMMANDS = (continuation, cycles, simulate, sweep, curves, reproduce)
+COMMANDS = (continuation, cycles, cycle_sweep, simulate, sweep, curves, reproduce)
 
 
 def _version() -> str:

@@ -110,11 +110,13 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
             compiled program for all: each with its own start, section and parameters,
             which must name the same parameters; a list of :class:`CycleBranch` is
             returned, and a family that fails has its status while the others finish);
-            or a period-doubling event (an entry of
-            :attr:`CycleBranch.period_doublings`): the branch is then the family of cycles
-            of twice the period born there (branch switching; ``steps`` and ``segments``
-            are the event's, doubled; ``direction`` as for a branch point in
-            :func:`jaxpursuit.continuation`).
+            or a cycle bifurcation to switch at (``steps``, ``segments`` and ``method``
+            are then the event's family's; ``direction`` as for a branch point in
+            :func:`jaxpursuit.continuation`): a branch point of cycles (an entry of
+            :attr:`CycleBranch.branch_points`), and the branch is the other family
+            through it; or a period doubling (an entry of
+            :attr:`CycleBranch.period_doublings`), and the branch is the family of cycles
+            of twice the period born there (twice the steps and segments).
         stop: the parameter value where the branch ends.
         settings: :class:`jaxpursuit.Settings` for the engine.
         steps: RK steps per period (see :func:`shooting_model`).
@@ -145,8 +147,8 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
     model = get_model(model)
     check_method(method)
     if isinstance(guess, dict):
-        out = [_doubled(model, param, guess, stop, settings, direction, period_doubling,
-                        levels, bounds, neimark_sacker, max_period)]
+        out = [_switch(model, param, guess, stop, settings, direction, period_doubling,
+                       levels, bounds, neimark_sacker, max_period)]
     else:
         out = _continue_batch(model, param, list(guess) if isinstance(guess, (list, tuple))
                               else [guess], stop, settings, steps, segments, method,
@@ -279,6 +281,7 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
              "method": shoot["method"], "params": dict(params)}
     pds = [{**e, "cycle": setup} for e in ev
            if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
+    bps = [{**e, "cycle": setup} for e in ev if e["kind"] == "branch_point"]
     nss = []
     for e in ev:
         if e["kind"] != "level" or e.get("expr") != NS_EXPR:
@@ -291,7 +294,7 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
                         "angle": float(np.abs(np.angle(pair[0]))),
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"], pds, nss, status)
+                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps)
 
 
 #: Shooting problems kept for reuse: (model, param, steps, segments, method, levels,
@@ -384,34 +387,44 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
     return _describe_lanes(sm, lanes, per_lane, max_period)
 
 
-def _doubled(model, param, pd: dict, stop, settings, direction, period_doubling, levels,
-             bounds, neimark_sacker, max_period) -> CycleBranch:
-    """The family of doubled-period cycles born at a period-doubling event: the cycle run
-    twice is a solution of the shooting residual of period ``2 T`` for every parameter,
-    and at the period doubling that family crosses the doubled cycles' family in a simple
-    branch point (the multiplier -1 of the ``T`` cycle is the multiplier ``+1`` of the
-    ``2 T`` one); the equilibrium engine's branch switching follows the other branch."""
-    setup = pd.get("cycle")
-    if not setup or pd.get("param_name", param) != param:
-        raise ModelError("a period-doubling start must be an event of "
-                         "CycleBranch.period_doublings of a branch in " + repr(param))
+def _switch(model, param, event: dict, stop, settings, direction, period_doubling, levels,
+            bounds, neimark_sacker, max_period) -> CycleBranch:
+    """The other family of cycles through a cycle bifurcation of a family: at a branch
+    point of cycles (an entry of :attr:`CycleBranch.branch_points`), the other branch of
+    the same shooting residual; at a period doubling, the family of doubled-period cycles.
+
+    The cycle run twice is a solution of the shooting residual of period ``2 T`` for every
+    parameter, and at the period doubling that family crosses the doubled cycles' family
+    in a simple branch point (the multiplier -1 of the ``T`` cycle is the multiplier ``+1``
+    of the ``2 T`` one). Either way the equilibrium engine's branch switching (the tangent
+    of the other branch from the kernel, the algebraic branching equation) follows the
+    other branch."""
+    setup = event.get("cycle")
+    if not setup or event.get("param_name", param) != param:
+        raise ModelError("a switch must start at an event of CycleBranch.branch_points or "
+                         "CycleBranch.period_doublings of a family in " + repr(param))
     n, m, k = model.n, int(setup["segments"]), int(setup["steps"])
     others = {kk: v for kk, v in setup["params"].items() if kk != param}
-    u = np.asarray(list(pd["state"].values()), float)
+    u = np.asarray(list(event["state"].values()), float)
     if u.shape != (n * m + 1,):
         raise ModelError(f"the event's state has {u.size} values, expected {n * m + 1}")
-    xs, T = u[: n * m], u[n * m]
-    u2 = np.concatenate([xs, xs, [2.0 * T]])
-    sm2, prob = _problem(model, param, np.asarray(setup["x_ref"], float),
-                         np.asarray(setup["v_ref"], float), 2 * m * k, 2 * m,
-                         setup.get("method", "rk8"), levels, period_doubling,
-                         neimark_sacker, max_period)
-    sec = {k: float(v) for k, v in section_params(sm2, setup["x_ref"], setup["v_ref"]).items()}
-    d = np.asarray(pd["direction"], float)  # (xs, T, p) of the T cycles
-    d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
-    event2 = {"kind": "branch_point", "param": float(pd["param"]), "param_name": param,
-              "state": dict(zip(sm2.states, (float(z) for z in u2))),
-              "direction": list(d2 / np.linalg.norm(d2))}
-    b = continuation(prob, event2, stop, params={**others, **sec},
+    x_ref, v_ref = np.asarray(setup["x_ref"], float), np.asarray(setup["v_ref"], float)
+    method = setup.get("method", "rk8")
+    if event.get("kind") == "branch_point":
+        sm, prob = _problem(model, param, x_ref, v_ref, k, m, method, levels,
+                            period_doubling, neimark_sacker, max_period)
+        start = event
+    else:
+        xs, T = u[: n * m], u[n * m]
+        sm, prob = _problem(model, param, x_ref, v_ref, 2 * m * k, 2 * m, method, levels,
+                            period_doubling, neimark_sacker, max_period)
+        d = np.asarray(event["direction"], float)  # (xs, T, p) of the T cycles
+        d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
+        start = {"kind": "branch_point", "param": float(event["param"]), "param_name": param,
+                 "state": dict(zip(sm.states, (float(z) for z in
+                                               np.concatenate([xs, xs, [2.0 * T]])))),
+                 "direction": list(d2 / np.linalg.norm(d2))}
+    sec = {kk: float(v) for kk, v in section_params(sm, x_ref, v_ref).items()}
+    b = continuation(prob, start, stop, params={**others, **sec},
                      settings=settings or Settings(), direction=direction, bounds=bounds)
-    return _describe_lanes(sm2, [b], [{**others, **sec}], max_period)[0]
+    return _describe_lanes(sm, [b], [{**others, **sec}], max_period)[0]

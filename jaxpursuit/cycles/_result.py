@@ -46,8 +46,11 @@ class CycleBranch:
     on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
     saddle cycles, a real pair ``mu, 1/mu``, are left out), ``status`` (the engine's status
     name, or ``period_unbounded`` where the period reached ``max_period``: the family ends
-    there, at a homoclinic orbit or a saddle-node on the cycle) and ``period_doublings`` (the level
-    ``det(M + I) = 0``), as event dicts.
+    there, at a homoclinic orbit or a saddle-node on the cycle), ``period_doublings`` (the level
+    ``det(M + I) = 0``) and ``branch_points`` (branch points of cycles: a second
+    multiplier crosses ``+1`` where another family crosses this one, e.g. a pitchfork
+    that breaks a symmetry of the cycle), as event dicts; a period doubling or branch
+    point is also a start of :func:`continue_cycles` (branch switching).
     """
 
     branch: object
@@ -64,6 +67,7 @@ class CycleBranch:
     period_doublings: list
     neimark_sackers: list = field(default_factory=list)
     status: str = ""
+    branch_points: list = field(default_factory=list)
 
     @property
     def message(self) -> str:
@@ -98,8 +102,8 @@ class CycleBranch:
         """The family as an ``xarray.Dataset`` over ``point`` (the parameter a coordinate):
         ``period``, ``x0``, ``state_min``, ``state_max`` (``point, state``),
         ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``;
-        the fold, period-doubling and Neimark-Sacker parameter values over their own
-        dimensions; ``attrs``: ``param``, ``status``, ``message``."""
+        the fold, period-doubling, Neimark-Sacker and branch-point parameter values over
+        their own dimensions; ``attrs``: ``param``, ``status``, ``message``."""
         states = list(self.model.base_model.states)
         ps = lambda evs: np.array([e["param"] for e in evs], float)  # noqa: E731
         return _tables.dataset({
@@ -113,6 +117,7 @@ class CycleBranch:
             "fold": (("fold",), ps(self.folds)),
             "period_doubling": (("period_doubling",), ps(self.period_doublings)),
             "neimark_sacker": (("neimark_sacker",), ps(self.neimark_sackers)),
+            "branch_point": (("branch_point",), ps(self.branch_points)),
         }, coords={self.branch.param_name: ("point", self.param), "state": states},
             attrs={"param": self.branch.param_name, "status": self.status,
                    "message": self.message})

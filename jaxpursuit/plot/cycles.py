@@ -22,6 +22,8 @@ CYCLE_STYLE = {
     "period_doubling": dict(marker="h", color=C["yellow"], code="PD", label="period doubling"),
     "neimark_sacker": dict(marker="p", color=C["purple"], code="NS",
                            label="Neimark-Sacker (torus)"),
+    "branch_point": dict(marker="^", color=C["blue"], code="BPC",
+                         label="branch point of cycles"),
 }
 
 
@@ -92,7 +94,8 @@ def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=N
             for Y in (cb.state_max[:, j], cb.state_min[:, j]):
                 ax.plot(P[i0:i1], Y[i0:i1], color=color, ls=sty["ls"], lw=sty["lw"], zorder=3)
         for kind, evs in (("fold", cb.folds), ("period_doubling", cb.period_doublings),
-                          ("neimark_sacker", cb.neimark_sackers)):
+                          ("neimark_sacker", cb.neimark_sackers),
+                          ("branch_point", cb.branch_points)):
             for e in evs:
                 i = int(np.argmin(np.abs(P - e["param"])))
                 st = CYCLE_STYLE[kind]
@@ -106,7 +109,7 @@ def cycle_diagram(equilibria, cycles, state: str, model=None, path=None, title=N
             s = CYCLE_STYLE[k]
             handles.append(plt.Line2D([], [], color=C["black"], ls=s["ls"], lw=s["lw"],
                                       label=labels[k]))
-    for k in ("fold", "period_doubling", "neimark_sacker"):
+    for k in ("fold", "period_doubling", "neimark_sacker", "branch_point"):
         if k in present:
             s = CYCLE_STYLE[k]
             handles.append(plt.Line2D([], [], ls="none", marker=s["marker"], color=s["color"],
