@@ -46,6 +46,11 @@ def check_branch_args(args) -> None:
     check_output(args.out, "--out", (".csv",))
     check_output(args.events, "--events", (".json",))
     check_output(args.plot, "--plot", FIGURE_EXTS)
+    check_range(args)
+
+
+def check_range(args) -> None:
+    """``--from`` and ``--to``: finite and different."""
     for name, v in (("--from", args.start), ("--to", args.stop)):
         if not math.isfinite(v):
             raise ParseError(f"{name} must be a finite number, got {v}")

@@ -9,16 +9,9 @@ from __future__ import annotations
 import argparse
 import math
 
-from ._common import (
-    QUIET,
-    ParseError,
-    add_model_option,
-    add_parameter_options,
-    check_output,
-    parse_pairs,
-    say,
-)
-from .continuation import branch_sets, check_buffer, default_ds_max
+from ._common import QUIET, ParseError, add_model_option, add_parameter_options, check_output, say
+from .continuation import branch_sets, check_buffer, check_range, default_ds_max
+from .cycles import add_first_cycle_options, check_first_cycle_args, parse_orbit
 
 __all__ = ["register"]
 
@@ -26,23 +19,10 @@ __all__ = ["register"]
 def _check_args(args) -> None:
     """The options that need no model, checked before any work."""
     check_output(args.out, "--out", (".nc",))
-    for name, v in (("--from", args.start), ("--to", args.stop)):
-        if not math.isfinite(v):
-            raise ParseError(f"{name} must be a finite number, got {v}")
-    if args.start == args.stop:
-        raise ParseError(f"--from and --to are both {args.start:g}: give a range to continue "
-                         "over")
+    check_range(args)
     if not args.grid:
         raise ParseError("give at least one --grid NAME=LO:HI:N (the parameters swept)")
-    if args.hopf is not None and args.orbit:
-        raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
-    if args.hopf is not None and args.hopf < 1:
-        raise ParseError(f"--hopf counts from 1, got {args.hopf}")
-    if args.steps < 8 or args.segments < 1 or args.steps < args.segments:
-        raise ParseError(f"need --steps >= 8 and 1 <= --segments <= --steps, got "
-                         f"{args.steps}, {args.segments}")
-    if args.transient < 0 or not math.isfinite(args.transient):
-        raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
+    check_first_cycle_args(args)
     if args.chunk < 1:
         raise ParseError(f"--chunk must be at least 1, got {args.chunk}")
     if args.threads is not None and args.threads < 1:
@@ -129,13 +109,7 @@ def cmd_cycle_sweep(args) -> int:
         if name in axes:
             raise ParseError(f"grid axis {name!r} given twice")
         axes[name] = vals
-    orbit = parse_pairs(args.orbit, "--orbit", "STATE", "x=2") or None
-    if orbit is not None:
-        missing = [s for s in model.states if s not in orbit]
-        if missing:
-            raise ParseError(f"--orbit needs every state of {model.name}; missing "
-                             + ", ".join(missing))
-        model.state_vector(orbit)
+    orbit = parse_orbit(args, model)
     ds_max = args.ds_max if args.ds_max is not None else default_ds_max(args.start, args.stop)
     settings = Settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
     settings.check()
@@ -185,20 +159,8 @@ def register(sub) -> None:
     c.add_argument("--log", metavar="A,B", help="logarithmic grid axes")
     c.add_argument("--at", action="append", type=float, metavar="VALUE",
                    help="record the cycle at this value of --param (repeatable)")
-    c.add_argument("--hopf", type=int, default=None, metavar="K",
-                   help="start each family from the K-th Hopf point of its equilibrium "
-                   "branch on [--from, --to] (default 1)")
-    c.add_argument("--orbit", action="append", metavar="STATE=VALUE",
-                   help="start each family from the orbit through this point instead")
-    c.add_argument("--transient", type=float, default=0.0,
-                   help="with --orbit: time integrated first to settle on the cycle")
-    c.add_argument("--span", type=float, default=100.0,
-                   help="with --orbit: the longest time searched for a return (100)")
-    c.add_argument("--steps", type=int, default=200,
-                   help="fixed Runge-Kutta steps per period (200)")
-    c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
-    c.add_argument("--method", choices=("rk8", "kvaerno5"), default="rk8",
-                   help="the flow's integrator (rk8, or kvaerno5 for stiff cycles)")
+    add_first_cycle_options(c, "start each family from the K-th Hopf point of its "
+                            "equilibrium branch on [--from, --to] (default 1)")
     c.add_argument("--ds", type=float, default=0.01,
                    help="initial step, and the distance of the first cycle from the Hopf "
                    "point (0.01)")

@@ -19,7 +19,8 @@ from ._common import (
 )
 from .continuation import branch_sets, check_branch_args, check_buffer, default_ds_max
 
-__all__ = ["register", "cycle_rows"]
+__all__ = ["register", "cycle_rows", "add_first_cycle_options", "check_first_cycle_args",
+           "parse_orbit"]
 
 
 def cycle_rows(families) -> list[dict]:
@@ -55,22 +56,57 @@ def _summary(cb, param: str, name: str) -> None:
                   f"{'' if e['converged'] else '  [not converged]'}")
 
 
-def _check_args(args) -> None:
-    """The cycle options that need no model, checked before any work."""
+def check_first_cycle_args(args) -> None:
+    """The options of the first cycle and the shooting (:func:`add_first_cycle_options`),
+    checked before any work; ``cycles`` and ``cycle-sweep`` share them."""
     if args.hopf is not None and args.orbit:
         raise ParseError("give --hopf K or --orbit STATE=VALUE ..., not both")
     if args.hopf is not None and args.hopf < 1:
         raise ParseError(f"--hopf counts from 1, got {args.hopf}")
-    if args.switch is not None and args.switch < 1:
-        raise ParseError(f"--switch counts branch points of cycles from 1, got {args.switch}")
     if args.steps < 8 or args.segments < 1 or args.steps < args.segments:
         raise ParseError(f"need --steps >= 8 and 1 <= --segments <= --steps, got "
                          f"{args.steps}, {args.segments}")
+    if args.transient < 0 or not math.isfinite(args.transient):
+        raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
+
+
+def parse_orbit(args, model) -> dict | None:
+    """``--orbit STATE=VALUE ...`` as a state dict (every state, checked), or ``None``."""
+    orbit = parse_pairs(args.orbit, "--orbit", "STATE", "x=2") or None
+    if orbit is not None:
+        missing = [s for s in model.states if s not in orbit]
+        if missing:
+            raise ParseError(f"--orbit needs every state of {model.name}; missing "
+                             + ", ".join(missing))
+        model.state_vector(orbit)
+    return orbit
+
+
+def add_first_cycle_options(c, hopf_help: str) -> None:
+    """The options of the first cycle (a Hopf point or an orbit) and of the shooting."""
+    c.add_argument("--hopf", type=int, default=None, metavar="K", help=hopf_help)
+    c.add_argument("--orbit", action="append", metavar="STATE=VALUE",
+                   help="start from the orbit through this point instead (every state)")
+    c.add_argument("--transient", type=float, default=0.0,
+                   help="with --orbit: time integrated first to settle on the cycle")
+    c.add_argument("--span", type=float, default=100.0,
+                   help="with --orbit: the longest time searched for a return (100)")
+    c.add_argument("--steps", type=int, default=200,
+                   help="fixed Runge-Kutta steps per period (200)")
+    c.add_argument("--method", choices=("rk8", "kvaerno5"), default="rk8",
+                   help="the flow's integrator: rk8 (explicit 8th order, default) or "
+                   "kvaerno5 (implicit, for stiff cycles)")
+    c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
+
+
+def _check_args(args) -> None:
+    """The cycle options that need no model, checked before any work."""
+    check_first_cycle_args(args)
+    if args.switch is not None and args.switch < 1:
+        raise ParseError(f"--switch counts branch points of cycles from 1, got {args.switch}")
     if args.max_period is not None and not (math.isfinite(args.max_period)
                                             and args.max_period > 0):
         raise ParseError(f"--max-period must be a finite period > 0, got {args.max_period}")
-    if args.transient < 0 or not math.isfinite(args.transient):
-        raise ParseError(f"--transient must be a finite time >= 0, got {args.transient}")
 
 
 def _first_cycle(args, model, sets, eq, orbit, lo, hi):
@@ -136,13 +172,7 @@ def cmd_cycles(args) -> int:
     check_buffer(args.max_steps, model.n * args.segments + 1)
     sets = branch_sets(args, model)
     model.parameters({**sets, args.param: args.start})
-    orbit = parse_pairs(args.orbit, "--orbit", "STATE", "x=2") or None
-    if orbit is not None:
-        missing = [s for s in model.states if s not in orbit]
-        if missing:
-            raise ParseError(f"--orbit needs every state of {model.name}; missing "
-                             + ", ".join(missing))
-        model.state_vector(orbit)
+    orbit = parse_orbit(args, model)
     state = args.state or model.states[0]
     if state not in model.states:
         raise ParseError(f"--state {state!r} is not a state of {model.name} "
@@ -223,14 +253,8 @@ def register(sub) -> None:
     c.add_argument("--to", dest="stop", type=float, required=True,
                    help="the other end of the range")
     add_parameter_options(c)
-    c.add_argument("--hopf", type=int, default=None, metavar="K",
-                   help="start from the K-th Hopf point of the equilibrium branch (default 1)")
-    c.add_argument("--orbit", action="append", metavar="STATE=VALUE",
-                   help="start from the orbit through this point instead (every state)")
-    c.add_argument("--transient", type=float, default=0.0,
-                   help="with --orbit: time integrated first to settle on the cycle")
-    c.add_argument("--span", type=float, default=100.0,
-                   help="with --orbit: the longest time searched for a return (100)")
+    add_first_cycle_options(
+        c, "start from the K-th Hopf point of the equilibrium branch (default 1)")
     c.add_argument("--doubling", action="store_true",
                    help="switch onto the doubled cycles at the first period doubling")
     c.add_argument("--switch", type=int, default=None, metavar="K",
@@ -239,12 +263,6 @@ def register(sub) -> None:
     c.add_argument("--max-period", type=float, default=None,
                    help="end the family where its period reaches this (the approach to a "
                    "homoclinic orbit)")
-    c.add_argument("--steps", type=int, default=200,
-                   help="fixed Runge-Kutta steps per period (200)")
-    c.add_argument("--method", choices=("rk8", "kvaerno5"), default="rk8",
-                   help="the flow's integrator: rk8 (explicit 8th order, default) or "
-                   "kvaerno5 (implicit, for stiff cycles)")
-    c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
     c.add_argument("--state", help="the state of the diagram (default: the first)")
     c.add_argument("--ds", type=float, default=0.01, help="initial step (0.01)")
     c.add_argument("--ds-max", type=float, default=None,
