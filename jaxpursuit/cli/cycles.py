@@ -29,6 +29,12 @@ def cycle_rows(families) -> list[dict]:
     return [{"family": f, **r} for f, cb in enumerate(families, start=1) for r in cb.rows()]
 
 
+def _neutral(cb) -> str:
+    """``", K neutral"`` where the family has neutral cycles (else nothing)."""
+    k = int(cb.neutral.sum())
+    return f", {k} neutral" if k else ""
+
+
 def _summary(cb, param: str, name: str) -> None:
     import numpy as np
 
@@ -44,7 +50,7 @@ def _summary(cb, param: str, name: str) -> None:
         else f" (in [{lo:.10g}, {hi:.10g}])"
     print(f"{name}: {msg}; {n} cycles, {param} from {cb.param[0]:.10g} to "
           f"{cb.param[-1]:.10g}{turns}, period {cb.period[0]:.10g} to {cb.period[-1]:.10g}, "
-          f"{int(st.sum())} stable; largest |trivial multiplier - 1| = "
+          f"{int(st.sum())} stable{_neutral(cb)}; largest |trivial multiplier - 1| = "
           f"{float(np.max(cb.trivial_error)):.1e}")
     for kind, evs in (("fold of cycles", cb.folds), ("period doubling", cb.period_doublings),
                       ("Neimark-Sacker", cb.neimark_sackers),

@@ -29,6 +29,7 @@ from ._shooting import (
     _DETECT,
     _info,
     _unpack,
+    check_winding,
     floquet,
     monodromy,
     section_params,
@@ -69,6 +70,11 @@ def _ns_level(sm: Model):
     ns.__name__ = NS_EXPR
     return Level(NS_EXPR, ns, touch=False)
 
+
+#: A cycle is neutral where every nontrivial multiplier is this close to the unit circle
+#: (the accuracy the multipliers are computed to): an elliptic cycle of a conservative or
+#: reversible system, neither attracting nor repelling to first order.
+NEUTRAL_TOL = 1e-8
 
 PERIOD_EXPR = "period=max_period"
 
@@ -267,18 +273,21 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
     cnt = len(P)
     mult = np.zeros((cnt, n), complex)
     err = np.zeros(cnt)
-    stable = np.zeros(cnt, bool)
+    stable, neutral = np.zeros(cnt, bool), np.zeros(cnt, bool)
     for i in range(cnt):
         mu = np.linalg.eigvals(M[i])
         mu = mu[np.argsort(-np.abs(mu), kind="stable")]
         j = int(np.argmin(np.abs(mu - 1.0)))
         mult[i] = mu
         err[i] = abs(mu[j] - 1.0)
-        stable[i] = bool(np.all(np.abs(np.delete(mu, j)) < 1.0))
+        others = np.abs(np.delete(mu, j))
+        neutral[i] = bool(others.size and np.all(np.abs(others - 1.0) < NEUTRAL_TOL))
+        stable[i] = bool(np.all(others < 1.0)) and not neutral[i]
     shoot = sm.shooting
     setup = {"x_ref": list(x_ref), "v_ref": list(v_ref),
              "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
-             "method": shoot["method"], "params": dict(params)}
+             "method": shoot["method"], "params": dict(params),
+             "winding": dict(shoot["winding"])}
     pds = [{**e, "cycle": setup} for e in ev
            if e["kind"] == "level" and e.get("expr") == "det(M+I)"]
     bps = [{**e, "cycle": setup} for e in ev if e["kind"] == "branch_point"]
@@ -294,7 +303,7 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
                         "angle": float(np.abs(np.angle(pair[0]))),
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps)
+                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps, neutral)
 
 
 #: Shooting problems kept for reuse: (model, param, steps, segments, method, levels,
@@ -306,11 +315,12 @@ _PROBLEMS_MAX = 32
 
 
 def _problem(model, param, x_ref, v_ref, steps, segments, method, levels, period_doubling,
-             neimark_sacker, max_period):
+             neimark_sacker, max_period, winding=None):
     """The shooting model (its section's defaults through ``x_ref``) and the continuation
     problem of a family, the same objects for the same model and settings."""
+    winding = dict(winding or {})
     key = (model, param, steps, segments, method, tuple(levels), period_doubling,
-           neimark_sacker, max_period)
+           neimark_sacker, max_period, tuple(sorted(winding.items())))
     try:
         hit = _PROBLEMS.get(key)
     except TypeError:  # levels that cannot be hashed: a problem of its own
@@ -318,7 +328,7 @@ def _problem(model, param, x_ref, v_ref, steps, segments, method, levels, period
     if hit is not None:
         return hit
     sm = shooting_model(model, param, x_ref, v_ref=v_ref, steps=steps, segments=segments,
-                        method=method)
+                        method=method, winding=winding)
     lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
     out = sm, ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
     if key is not None:
@@ -358,6 +368,9 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
                              f"{sorted(keys)}: give every guess the same parameters")
         if np.shape(g.x) != (model.n,):
             raise ModelError(f"guess {i}: x has shape {np.shape(g.x)}, expected ({model.n},)")
+        if check_winding(model, g.winding) != check_winding(model, guesses[0].winding):
+            raise ModelError(f"guess {i} winds {g.winding}, guess 0 {guesses[0].winding}: "
+                             "the families of a batch must make the same turns")
     if max_period is not None and not (math.isfinite(max_period) and max_period > max(
             g.period for g in guesses)):
         raise ModelError(f"max_period = {max_period} must be a finite period above the "
@@ -372,7 +385,7 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
         raise ModelError(f"guess {bad[0]}: the flow vanishes at its point (an equilibrium),"
                          " so it fixes no section; give a point on the orbit")
     sm, prob = _problem(model, param, X[0], V[0], steps, segments, method, levels,
-                        period_doubling, neimark_sacker, max_period)
+                        period_doubling, neimark_sacker, max_period, guesses[0].winding)
     sec = section_params(sm, X, V)
     settings = settings or Settings()
     # a batch (of one family, too: the one-branch program is compiled for runs of
@@ -410,19 +423,24 @@ def _switch(model, param, event: dict, stop, settings, direction, period_doublin
         raise ModelError(f"the event's state has {u.size} values, expected {n * m + 1}")
     x_ref, v_ref = np.asarray(setup["x_ref"], float), np.asarray(setup["v_ref"], float)
     method = setup.get("method", "rk8")
+    winding = dict(setup.get("winding", {}))
     if event.get("kind") == "branch_point":
         sm, prob = _problem(model, param, x_ref, v_ref, k, m, method, levels,
-                            period_doubling, neimark_sacker, max_period)
+                            period_doubling, neimark_sacker, max_period, winding)
         start = event
     else:
         xs, T = u[: n * m], u[n * m]
         sm, prob = _problem(model, param, x_ref, v_ref, 2 * m * k, 2 * m, method, levels,
-                            period_doubling, neimark_sacker, max_period)
+                            period_doubling, neimark_sacker, max_period,
+                            {q: 2 * w for q, w in winding.items()})
         d = np.asarray(event["direction"], float)  # (xs, T, p) of the T cycles
         d2 = np.concatenate([d[: n * m], d[: n * m], [2.0 * d[n * m]], [d[n * m + 1]]])
+        # the second turn of the orbit run twice: its points shifted by one period's turns
+        turn = np.tile([winding.get(q, 0) * model.periodic.get(q, 0.0)
+                        for q in model.states], m)
         start = {"kind": "branch_point", "param": float(event["param"]), "param_name": param,
                  "state": dict(zip(sm.states, (float(z) for z in
-                                               np.concatenate([xs, xs, [2.0 * T]])))),
+                                               np.concatenate([xs, xs + turn, [2.0 * T]])))),
                  "direction": list(d2 / np.linalg.norm(d2))}
     sec = {kk: float(v) for kk, v in section_params(sm, x_ref, v_ref).items()}
     b = continuation(prob, start, stop, params={**others, **sec},

@@ -41,7 +41,10 @@ class CycleBranch:
     point on the section, ``(count, n)``), ``period``, ``state_min`` / ``state_max``
     (``(count, n)``, over the integration grid), ``multipliers`` (``(count, n)`` complex,
     decreasing modulus), ``trivial_error`` (distance of the multiplier nearest 1 from 1:
-    an accuracy figure), ``stable`` (all other multipliers inside the unit circle),
+    an accuracy figure), ``stable`` (all other multipliers inside the unit circle, and the
+    cycle not neutral), ``neutral`` (every other multiplier within 1e-8 of the unit
+    circle: an elliptic cycle of a conservative or reversible system, neither attracting
+    nor repelling to first order),
     ``folds`` (fold-of-cycles events), ``neimark_sackers`` (a complex pair of multipliers
     on the unit circle, each with its ``angle`` ``theta`` of ``exp(+-i theta)``; neutral
     saddle cycles, a real pair ``mu, 1/mu``, are left out), ``status`` (the engine's status
@@ -68,6 +71,7 @@ class CycleBranch:
     neimark_sackers: list = field(default_factory=list)
     status: str = ""
     branch_points: list = field(default_factory=list)
+    neutral: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     @property
     def message(self) -> str:
@@ -75,9 +79,9 @@ class CycleBranch:
         return _status.message(CycleStatus, _status.code(CycleStatus, self.status))
 
     def rows(self) -> list[dict]:
-        """One dict per cycle: parameter, period, min/max of each state, stability, the
-        trivial multiplier's error and every multiplier (``mult<j>_abs``, ``_re``,
-        ``_im``)."""
+        """One dict per cycle: parameter, period, min/max of each state, stability (and
+        whether the cycle is neutral), the trivial multiplier's error and every multiplier
+        (``mult<j>_abs``, ``_re``, ``_im``)."""
         states = self.model.base_model.states
         out = []
         for i in range(len(self.param)):
@@ -86,6 +90,7 @@ class CycleBranch:
                 r[f"{s}_min"] = float(self.state_min[i, j])
                 r[f"{s}_max"] = float(self.state_max[i, j])
             r["stable"] = bool(self.stable[i])
+            r["neutral"] = bool(self.neutral[i])
             r["trivial_error"] = float(self.trivial_error[i])
             for j, z in enumerate(self.multipliers[i]):
                 r[f"mult{j}_abs"] = float(abs(z))
@@ -101,7 +106,8 @@ class CycleBranch:
     def to_xarray(self):
         """The family as an ``xarray.Dataset`` over ``point`` (the parameter a coordinate):
         ``period``, ``x0``, ``state_min``, ``state_max`` (``point, state``),
-        ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``;
+        ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``,
+        ``neutral``;
         the fold, period-doubling, Neimark-Sacker and branch-point parameter values over
         their own dimensions; ``attrs``: ``param``, ``status``, ``message``."""
         states = list(self.model.base_model.states)
@@ -114,6 +120,7 @@ class CycleBranch:
             "multipliers": (("point", "multiplier"), self.multipliers),
             "trivial_error": (("point",), self.trivial_error),
             "stable": (("point",), self.stable),
+            "neutral": (("point",), self.neutral),
             "fold": (("fold",), ps(self.folds)),
             "period_doubling": (("period_doubling",), ps(self.period_doublings)),
             "neimark_sacker": (("neimark_sacker",), ps(self.neimark_sackers)),

@@ -29,7 +29,7 @@ from ._flow import check_method, flow
 # the cycle, so the spectral detectors are off
 _DETECT = frozenset({"fold", "branch_point", "levels"})
 
-__all__ = ["shooting_model", "section_params", "monodromy", "floquet"]
+__all__ = ["shooting_model", "section_params", "monodromy", "floquet", "check_winding"]
 
 
 def _period_name(model: Model) -> str:
@@ -44,8 +44,25 @@ def _unpack(u, n: int, segments: int):
     return u[: n * segments].reshape(segments, n), u[n * segments]
 
 
+def check_winding(model: Model, winding) -> dict:
+    """``winding`` (periodic state -> whole turns per period) checked against ``model``:
+    the states must be periodic (``Model(periodic=...)``) and the turns integers; zero
+    turns are dropped."""
+    out = {}
+    for name, w in dict(winding or {}).items():
+        if name not in model.periodic:
+            raise ModelError(f"winding of {name!r}: not a periodic state of {model.name} "
+                             f"(periodic: {', '.join(model.periodic) or 'none'})")
+        if float(w) != int(w):
+            raise ModelError(f"winding of {name!r} = {w}: give whole turns per period")
+        if int(w):
+            out[name] = int(w)
+    return out
+
+
 def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: int = 200,
-                   segments: int = 1, guess=None, method: str = "rk8") -> Model:
+                   segments: int = 1, guess=None, method: str = "rk8",
+                   winding=None) -> Model:
     """The shooting residual of ``model``'s cycles as a model whose state is ``(x0, T)``.
 
     Arguments:
@@ -62,6 +79,9 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
         method: the fixed-step integrator of the flow: ``"rk8"`` (explicit 8th order) or
             ``"kvaerno5"`` (implicit, for stiff cycles: relaxation oscillations, a fast
             decay beside the orbit); see :mod:`jaxpursuit.cycles._flow`.
+        winding: periodic state -> whole turns it makes in one period (a rotation: the
+            orbit closes only modulo the state's period, ``x(T) = x(0) + w P``); the
+            last segment's end is matched to the first point shifted by those turns.
 
     Returns:
         a :class:`jaxpursuit.Model` with states ``x_k ...`` (per segment) and ``period``,
@@ -86,6 +106,9 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
                          "a point on the orbit or an explicit v_ref")
     v_ref = v_ref / jnp.linalg.norm(v_ref)
     seg_steps = max(1, steps // segments)
+    winding = check_winding(model, winding)
+    shift = jnp.zeros((segments, n), jnp.float64).at[-1].set(jnp.asarray(
+        [winding.get(q, 0) * model.periodic.get(q, 0.0) for q in model.states], jnp.float64))
     # the section is data (parameters of the shooting model, defaults x_ref and v_ref):
     # a batch of families, each with its own section, is one program
     xs_names, vs_names = _section_names(model)
@@ -96,7 +119,7 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
         v_ref = jnp.stack([p[k] for k in vs_names])
         ends = jax.vmap(lambda x: flow(model.f, x, T / segments, p, seg_steps,
                                        method=method))(xs)
-        match = (ends - jnp.roll(xs, -1, axis=0)).reshape(-1)
+        match = (ends - jnp.roll(xs, -1, axis=0) - shift).reshape(-1)
         return jnp.concatenate([match, jnp.dot(xs[0] - x_ref, v_ref)[None]])
 
     if segments == 1:
@@ -117,7 +140,8 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
                description=f"shooting residual of the cycles of {model.name}")
     sm.base_model = model
     sm.shooting = {"n": n, "segments": segments, "steps": seg_steps, "x_ref": x_ref,
-                   "v_ref": v_ref, "method": method, "section": (xs_names, vs_names)}
+                   "v_ref": v_ref, "method": method, "section": (xs_names, vs_names),
+                   "winding": winding}
     return sm
 
 

@@ -27,7 +27,9 @@ class CycleGuess:
     Fields: ``param`` (the continued parameter's name), ``value`` (its value), ``x``
     (a point of the orbit, ``(n,)``), ``period``, ``params`` (the other parameters),
     ``amplitude`` (distance of ``x`` from the equilibrium, for cycles from a Hopf point),
-    ``l1`` (the first Lyapunov coefficient used, NaN where none).
+    ``l1`` (the first Lyapunov coefficient used, NaN where none), ``winding`` (periodic
+    state -> whole turns it makes in one period, for a rotation that closes only modulo
+    the state's period; empty for an orbit that closes).
     """
 
     param: str
@@ -37,6 +39,7 @@ class CycleGuess:
     params: dict = field(default_factory=dict)
     amplitude: float = math.nan
     l1: float = math.nan
+    winding: dict = field(default_factory=dict)
 
 
 def _hopf_point(model: Model, hopf):
@@ -137,7 +140,9 @@ def from_orbit(model, param: str, value, x, *, params=None, transient: float = 0
     ``transient`` (to settle on an attracting orbit), then follow the orbit until it
     returns to the section through its point normal to the flow there; the period is
     the time of the first return that comes back within ``tol`` of the point (relative
-    to the orbit's size), the crossing refined by cubic interpolation in time.
+    to the orbit's size), the crossing refined by cubic interpolation in time. Periodic
+    states (``Model(periodic=...)``) are compared modulo their periods, so a rotation
+    (an angle that gains whole turns each period) is found too, with its ``winding``.
 
     Arguments:
         model: the model (object or name).
@@ -185,8 +190,12 @@ def from_orbit(model, param: str, value, x, *, params=None, transient: float = 0
     if not np.linalg.norm(v) > 0:
         raise ModelError("the start point is an equilibrium: start on the orbit")
     v = v / np.linalg.norm(v)
-    g = (traj - x0) @ v
-    size = float(np.max(np.ptp(traj, axis=0))) or 1.0
+    # periodic states are compared modulo their periods: a rotation returns to x0 shifted
+    # by whole turns
+    L = np.array([model.periodic.get(q, 0.0) for q in model.states])
+    g = np.asarray(model.wrap(traj - x0)) @ v
+    size = float(np.max(np.where(L > 0, np.minimum(np.ptp(traj, axis=0), L),
+                                 np.ptp(traj, axis=0)))) or 1.0
     dt = span / k
     for i in range(2, k):
         if g[i - 1] < 0 <= g[i]:
@@ -199,8 +208,11 @@ def from_orbit(model, param: str, value, x, *, params=None, transient: float = 0
             # the state there by the same cubic in time (no second integration)
             xr = np.array([np.polyval(np.polyfit(ts - ts[1], traj[j - 1:j + 3, q], 3), T - ts[1])
                            for q in range(traj.shape[1])])
-            if np.linalg.norm(xr - x0) <= tol * size:
-                return CycleGuess(param, float(value), x0, float(T), others)
+            turns = np.where(L > 0, np.round((xr - x0) / np.where(L > 0, L, 1.0)), 0.0)
+            if np.linalg.norm(xr - x0 - turns * L) <= tol * size:
+                winding = {q: int(w) for q, w in zip(model.states, turns) if w}
+                return CycleGuess(param, float(value), np.asarray(model.wrap(x0)), float(T),
+                                  others, winding=winding)
     raise ModelError(f"the orbit did not return within {tol:g} of its start in time {span:g} "
                      "(not periodic here, or a longer period: raise span or the transient)")
 

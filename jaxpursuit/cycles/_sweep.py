@@ -127,13 +127,13 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     nn = model.n * segments + 1
     pts = grid.points()
     defaults = {k: float(v) for k, v in model.parameters(fixed).items()}
-    ok, starts, U0, X, V, first_error = _first_cycles(model, param, guess, pts, defaults,
-                                                      steps, segments, method)
+    ok, starts, U0, X, V, first_error, winding = _first_cycles(
+        model, param, guess, pts, defaults, steps, segments, method)
     fill = int(np.argmax(ok))  # failed points run a copy of a good one and are masked
     starts[~ok], U0[~ok], X[~ok], V[~ok] = starts[fill], U0[fill], X[fill], V[fill]
     levels = tuple(f"{param}={v!r}" for v in at)
     sm, prob = _problem(model, param, X[fill], V[fill], steps, segments, method, levels,
-                        period_doubling, False, None)
+                        period_doubling, False, None, winding)
     pd_on = len(_cycle_levels(sm, (), period_doubling, False)) > 0
     sec = {k: np.asarray(v) for k, v in section_params(sm, X, V).items()}
     settings = settings or Settings()
@@ -166,7 +166,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
     meta = {"kind": "cycles", "model": model.name, "param": param, "stop": float(stop),
             "grid": grid.fingerprint(), "axes": list(grid.names), "fixed": fixed, "at": at,
             "steps": steps, "segments": segments, "method": method, "bounds": lo_hi,
-            "period_doubling": pd_on, "chunk": chunk, "settings": repr(settings),
+            "period_doubling": pd_on, "winding": winding, "chunk": chunk,
+            "settings": repr(settings),
             "starts": hashlib.sha256(np.ascontiguousarray(U0).tobytes()
                                      + starts.tobytes()).hexdigest()}
     if out is not None:
@@ -187,9 +188,13 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
 def _first_cycles(model, param, guess, pts, defaults, steps, segments, method):
     """The first cycle of every grid point's family, host side, before any family runs.
     Returns ``(ok, start values, start states of the shooting model, points on the
-    orbits, the field there, the first failure's text)``; a point whose guess fails is
-    flagged in ``ok`` and the others go on."""
+    orbits, the field there, the first failure's text, the winding)``; a point whose
+    guess fails (or winds otherwise than the first good one: one shooting model serves
+    the grid) is flagged in ``ok`` and the others go on."""
     from ._family import _start_state
+    from ._shooting import check_winding
+
+    winding = None
 
     n, nn = model.n, model.n * segments + 1
     N = len(next(iter(pts.values())))
@@ -209,9 +214,14 @@ def _first_cycles(model, param, guess, pts, defaults, steps, segments, method):
             v = np.asarray(model.f(jnp.asarray(x), pv), float)
             if x.shape != (n,) or not np.linalg.norm(v) > 0:
                 raise ModelError("the guess's point is not on an orbit")
+            w = check_winding(model, g.winding)
+            if winding is not None and w != winding:
+                raise ModelError(f"the guess winds {w}, the first good point's {winding}: "
+                                 "every family of a sweep makes the same turns")
             U0[i] = _start_state(model, CycleGuess(param, g.value, x, g.period, p),
                                  steps, segments, method)
             starts[i], X[i], V[i] = g.value, x, v
+            winding = w
         except Exception as e:  # this point has no first cycle; reported, the others run
             ok[i] = False
             first_error = first_error or (
@@ -219,7 +229,7 @@ def _first_cycles(model, param, guess, pts, defaults, steps, segments, method):
     if not ok.any():
         raise ModelError(f"no grid point has a first cycle: guess failed everywhere; the "
                          f"first failure: {first_error}")
-    return ok, starts, U0, X, V, first_error
+    return ok, starts, U0, X, V, first_error, winding
 
 
 def _dataset(model, param, stop, grid, at, res, ok, pd_on, first_error, shooting):
