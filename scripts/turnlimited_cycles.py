@@ -9,7 +9,8 @@ script finds it, continues the cycles born there (stable down to a Neimark-Sacke
 checks one stable cycle by integrating it with the ensemble integrator (another method than
 the shooting's RK8 steps), shows that a pursuer started on it never captures while one
 started at the pond centre (at the same speed, heading at the target) does, and draws
-both.
+both. At ``Kg = 0.1452`` the same circle has a subcritical Hopf point: its unstable
+cycles turn back at a fold of cycles into stable ones (printed and checked, no figure).
 """
 
 import argparse
@@ -110,6 +111,33 @@ def main(argv=None):
                  title=f"turnlimited at eta = {eta:.6f}, started on the stable cycle: "
                  f"{n_per} periods ({n_per * T / PARAMS['omega']:.0f} s) without capture")
     print(f"wrote {out / 'turnlimited_cycles.png'}, {out / 'turnlimited_circling.png'}")
+    subcritical(m)
+
+
+def subcritical(m):
+    """The subcritical Hopf point of the same circle at ``Kg = 0.1452``: its unstable cycles
+    (started a step of 1e-6 from the point: the normal-form radius grows fast with the
+    step) turn back at a fold of cycles and come back as stable cycles below the Hopf
+    point."""
+    p = {**PARAMS, "Kg": 0.1452}
+    eq = jp.continuation(m, 0.66, 3.0, param="eta", params=p, direction="both",
+                         bounds=(0.0, 3.0), settings=jp.Settings(max_steps=512), throw=True)
+    h = min(eq.events_of("hopf"), key=lambda e: abs(e["param"] - 0.97749))
+    x = jnp.asarray([h["state"][s] for s in m.states])
+    q = m.parameters({**p, "eta": h["param"]})
+    l1 = float(curves.lyapunov1(lambda z: m.f(z, q), x))
+    g = cycles.from_hopf(m, "eta", h, params=p, step=1e-6)
+    cb = cycles.continue_cycles(m, "eta", g, 1.0, steps=400, bounds=(0.97, 1.0),
+                                settings=jp.Settings(max_steps=300, ds=1e-5, ds_max=0.002))
+    (fold,) = cb.folds
+    i_fold = int(np.argmax(cb.param))
+    print(f"Kg = 0.1452: subcritical Hopf at eta = {h['param']:.6f} (l1 = {l1:.3g}); its "
+          f"cycles are unstable up to a fold of cycles at eta = {fold['param']:.7f} "
+          f"(period {list(fold['state'].values())[-1]:.4f}), then stable down to eta = "
+          f"{cb.param[-1]:.6f} ({len(cb.param)} cycles, {cb.status})")
+    assert l1 > 0 and fold["converged"] and fold["param"] > h["param"]
+    assert not cb.stable[: i_fold - 2].any() and cb.stable[i_fold + 2:].all()
+    assert np.any(cb.stable & (cb.param < h["param"]))  # stable cycles below the Hopf point
 
 
 if __name__ == "__main__":
