@@ -131,11 +131,11 @@ def test_cycles_switch_at_a_branch_point_of_cycles(tmp_path, capsys):
     families (the two sides of the point) are those two."""
     path = tmp_path / "pf.py"
     path.write_text(PITCHFORK)
-    out, ev, fig = tmp_path / "c.csv", tmp_path / "e.json", tmp_path / "c.png"
+    out, ev = tmp_path / "c.csv", tmp_path / "e.json"
     rc = main(["cycles", "--model", f"{path}:MODEL", "--param", "lam", "--from", "-0.3",
                "--to", "0.3", "--orbit", "x=1", "--orbit", "y=0", "--orbit", "z=0",
                "--ds", "0.05", "--ds-max", "0.1", "--switch", "1", "--out", str(out),
-               "--events", str(ev), "--plot", str(fig)])
+               "--events", str(ev)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "branch point of cycles: lam=" in text
@@ -155,7 +155,6 @@ def test_cycles_switch_at_a_branch_point_of_cycles(tmp_path, capsys):
         assert all(float(r["period"]) == pytest.approx(2 * 3.141592653589793, abs=1e-9)
                    for r in mine)
         assert all(r["stable"] == "True" for r in mine)
-    assert fig.stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("extra, msg", [

@@ -31,12 +31,14 @@ MODEL = jp.Model("hopf_pitchfork", _field, ("x", "y", "z"),
                  {"lam": jp.Param(-0.3), "w": jp.Param(1.0)}, guess=(0.0, 0.0, 0.0))
 ST = jp.Settings(ds=0.05, ds_max=0.1, max_steps=48)
 W = 1.0
+#: the cycle-bifurcation tests this file does not check are off (less to compile)
+OFF = {"period_doubling": False, "neimark_sacker": False}
 
 
 @pytest.fixture(scope="module")
 def parent():
     g = cycles.CycleGuess("lam", -0.3, np.array([1.0, 0.0, 0.0]), 2 * np.pi / W, {"w": W})
-    return cycles.continue_cycles(MODEL, "lam", g, 0.3, settings=ST)
+    return cycles.continue_cycles(MODEL, "lam", g, 0.3, settings=ST, **OFF)
 
 
 def test_branch_point_of_cycles(parent):
@@ -62,7 +64,8 @@ def test_switch_onto_the_asymmetric_cycles(parent, direction, sign):
     """From the branch point, each direction gives one of the two new families: z =
     +-sqrt(lam) on the section, period 2 pi / w, stable, multipliers to 1e-8."""
     (bp,) = parent.branch_points
-    nb = cycles.continue_cycles(MODEL, "lam", bp, 0.3, settings=ST, direction=direction)
+    nb = cycles.continue_cycles(MODEL, "lam", bp, 0.3, settings=ST, direction=direction,
+                                **OFF)
     assert nb.status == "reached_end"
     assert nb.param[-1] == pytest.approx(0.3, abs=1e-12)
     assert len(nb.param) >= 4 and np.all(nb.param > 0)

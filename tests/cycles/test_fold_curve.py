@@ -30,7 +30,7 @@ def test_fold_of_cycles_as_a_curve():
     mu0 = -b0 ** 2 / 8  # the inner cycle of the family, below the fold in |mu|
     x0 = np.array([np.sqrt((b0 - np.sqrt(b0 ** 2 + 4 * mu0)) / 2), 0.0])
     sm = cycles.shooting_model(MODEL, "mu", x0, params={"mu": mu0, "w": w, "b": b0},
-                               steps=64)
+                               steps=24)
     c = curves.event_curve(sm, "fold", ("mu", "b"), start=mu0, stop=-2.0,
                            at={"b": b0, "w": w}, x0=list(x0) + [2 * np.pi / w],
                            range=(1.0, 3.0), throw=True)

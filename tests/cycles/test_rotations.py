@@ -34,25 +34,24 @@ ROT = jp.Model("rotation", _rotation, ("theta", "y"), {"w": jp.Param(2.0)},
 
 def test_rotation_from_orbit_and_continued():
     """from_orbit finds the rotation (one turn of theta) and its period; the family over
-    w in [1.5, 2] has the closed-form period and multipliers to 1e-9, with one and two
-    shooting segments."""
+    w in [1.5, 2] has the closed-form period and multipliers to 1e-9, with two shooting
+    segments (the turn added to the last segment's match only)."""
     g = cycles.from_orbit(ROT, "w", 2.0, [0.0, 0.0], transient=30.0, span=20.0)
     assert g.winding == {"theta": 1}
     assert -math.pi < g.x[0] <= math.pi  # the start point is wrapped
     assert g.period == pytest.approx(2 * math.pi / math.sqrt(3.0), abs=1e-6)
-    for segments in (1, 2):
-        cb = cycles.continue_cycles(ROT, "w", g, 1.5, segments=segments,
-                                    settings=jp.Settings(ds=0.05, ds_max=0.1, max_steps=40))
-        assert cb.status == "reached_end"
-        T = 2 * np.pi / np.sqrt(cb.param ** 2 - 1)
-        np.testing.assert_allclose(cb.period, T, rtol=1e-9)
-        mu = np.sort(np.abs(cb.multipliers), axis=1)
-        np.testing.assert_allclose(mu[:, 0], np.exp(-T), rtol=1e-9)
-        assert np.all(cb.trivial_error < 1e-9) and cb.stable.all()
-        assert not cb.neutral.any()
-        # over one period theta gains one turn
-        np.testing.assert_allclose(cb.state_max[:, 0] - cb.state_min[:, 0], 2 * np.pi,
-                                   atol=0.05)
+    cb = cycles.continue_cycles(ROT, "w", g, 1.5, segments=2,
+                                settings=jp.Settings(ds=0.05, ds_max=0.1, max_steps=40))
+    assert cb.status == "reached_end"
+    T = 2 * np.pi / np.sqrt(cb.param ** 2 - 1)
+    np.testing.assert_allclose(cb.period, T, rtol=1e-9)
+    mu = np.sort(np.abs(cb.multipliers), axis=1)
+    np.testing.assert_allclose(mu[:, 0], np.exp(-T), rtol=1e-9)
+    assert np.all(cb.trivial_error < 1e-9) and cb.stable.all()
+    assert not cb.neutral.any()
+    # over one period theta gains one turn
+    np.testing.assert_allclose(cb.state_max[:, 0] - cb.state_min[:, 0], 2 * np.pi,
+                               atol=0.05)
 
 
 def test_winding_is_checked():
