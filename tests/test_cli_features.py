@@ -140,13 +140,20 @@ def test_x64_is_required(tmp_path):
             "try:\n"
             "    jp.continuation('paper2d', 0.1, 0.9, param='k')\n"
             "except jp.Float64Required as e:\n"
-            "    print(e)\n")
+            "    print(e)\n"
+            "try:\n"
+            "    jp.Settings(ds=0.1)\n"
+            "except jp.Float64Required as e:\n"
+            "    print('settings:', e)\n")
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                        timeout=120)
     out = r.stdout.splitlines()
     assert out[0] == "float32", r.stderr
     assert out[1].startswith("jaxpursuit computes in float64, and JAX's 64-bit mode is off: "
                              "call jax.config.update('jax_enable_x64', True)")
+    # settings made before float64 is on: the same error, not a float32 value and a warning
+    assert out[2].startswith("settings: jaxpursuit computes in float64"), r.stdout
+    assert "truncated" not in r.stderr, r.stderr
     r = subprocess.run([sys.executable, "-m", "jaxpursuit.cli", "-q", "continue", "--model",
                         "paper2d", "--param", "k", "--from", "0.1", "--to", "0.9", "--out",
                         str(tmp_path / "b.csv")], env=env, capture_output=True, text=True,

@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _status, _tables
+from .._compile import require_x64
 from ..stability import TYPES
 
 __all__ = ["Settings", "BranchStatus", "STATUS", "FAILURES", "status_message", "EVENT_KINDS",
@@ -15,6 +16,7 @@ __all__ = ["Settings", "BranchStatus", "STATUS", "FAILURES", "status_message", "
 
 
 def _f64(x):
+    require_x64()  # the clear error, not JAX's warning and a float32 value
     return jnp.asarray(x, dtype=jnp.float64)
 
 
