@@ -100,8 +100,7 @@ class _Ctx:
 
     def _point(self, u, t, A, bp):
         dom = self.domain(u)
-        x, q = u[: self.n], self.q(u[self.n])
-        levs = [jnp.asarray(lev.fn(x, q), jnp.float64) for lev in self.prob.levels]
+        levs = self.levels(u, A)
         dlevs = [jnp.asarray(g, jnp.float64) for g in self.level_slopes(u, t)]
         if not self.prob.spectral:  # no detector needs eigenvalues (curves)
             nan = jnp.full((), jnp.nan)
@@ -118,6 +117,19 @@ class _Ctx:
         tests = jnp.stack([t[self.n], bp, hopf_test(J, lam), self.type_column(J, lam), dom, crit]
                           + levs + dlevs)
         return lam, nu, ty, tests
+
+    def levels(self, u, A=None):
+        """The level functions at ``u``, a list; those with a ``jac_fn`` from the
+        Jacobian of the field there, taken from ``A`` (the continued field's, at ``u``)
+        where it is given, else computed once for all of them."""
+        x, q = u[: self.n], self.q(u[self.n])
+        J = None
+        if any(lev.jac_fn is not None for lev in self.prob.levels):
+            if A is None:
+                _, A = value_and_jacobian(self.F, u)
+            J = self.jac_orig(u, A)
+        return [jnp.asarray(lev.fn(x, q) if lev.jac_fn is None else lev.jac_fn(x, q, J),
+                            jnp.float64) for lev in self.prob.levels]
 
     def level_slopes(self, u, t):
         """Derivatives of the level functions along ``t`` (NaN for crossing-only levels)."""

@@ -194,7 +194,7 @@ def _test_function(prob, dets, tests):
     n = prob.model.n
 
     def test(c, v, t0, d, jl, ref):
-        out = {}
+        out, A = {}, None
         if tests & {"fold", "bp", "touch"}:
             t, A, bp = c.tangent(v, t0)
             out.update(fold=t[n], bp=bp)
@@ -212,7 +212,7 @@ def _test_function(prob, dets, tests):
             out["dom"] = c.domain(v)
         jl0 = jnp.maximum(jl, 0)
         if "lev" in tests:
-            out["lev"] = _levels_at(prob, c, v)[jl0]
+            out["lev"] = jnp.stack(c.levels(v, A))[jl0]
         if "touch" in tests:
             out["touch"] = jnp.stack(c.level_slopes(v, t))[jl0]
         vals = jnp.stack([jnp.asarray(out[dt[1]], jnp.float64) for dt in dets])
@@ -224,9 +224,7 @@ def _test_function(prob, dets, tests):
 
 
 def _levels_at(prob, c, v):
-    n = prob.model.n
-    return jnp.stack([jnp.asarray(lev.fn(v[:n], c.q(v[n])), jnp.float64)
-                      for lev in prob.levels])
+    return jnp.stack(c.levels(v))
 
 
 def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
@@ -270,7 +268,8 @@ def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
         if prob.spectral:
             kind, conv = _check_critical(kind0, kind, conv, lam)
         lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
-        if L:  # a touch counts only where the level is (nearly) reached
+        if any(lev.touch for lev in prob.levels):
+            # a touch counts only where the level is (nearly) reached
             g = _levels_at(prob, ctx, v)[jnp.maximum(jl, 0)]
             kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)
         ev = Events(
@@ -292,9 +291,10 @@ def _end_events(prob, ctx, st, buf, ev, n_found, count, bnd_end, u_f, lam_f):
     and the levels reached exactly there."""
     n, E = prob.model.n, ev.kind.shape[0]
     extra = [(K_BOUNDARY, -1, bnd_end)]
-    x_f, q_f = u_f[:n], ctx.q(u_f[n])
-    for jl, lev in enumerate(prob.levels):
-        g = jnp.abs(lev.fn(x_f, q_f))
+    x_f = u_f[:n]
+    for jl in range(len(prob.levels)):
+        # the levels at the end point, stored with it (it is the last point where bnd_end)
+        g = jnp.abs(buf.TV[jnp.maximum(count - 1, 0), C_LEV + jl])
         dup = jnp.any((ev.kind == K_LEVEL) & (ev.level == jl)
                       & (jnp.abs(ev.param - u_f[n]) <= 1e-9 * (1 + jnp.abs(u_f[n]))))
         extra.append((K_LEVEL, jl, bnd_end & (g <= st.touch_tol) & ~dup))

@@ -31,11 +31,18 @@ class Level:
         touch: also report where the level is only touched (an extremum of ``fn`` along
             the branch that reaches zero); ``False`` for test functions that only cross
             (it saves the derivative along the branch).
+        jac_fn: optionally the same function from the Jacobian of the field at the point,
+            ``jac_fn(x, p, J)`` with ``J = df/dx`` (``n x n``): the engine has ``J`` at
+            every point it stores and every refinement step, and calls ``jac_fn`` there
+            instead of ``fn`` (a test function of ``J``, such as one of the monodromy of a
+            cycle, is then not differentiated twice). ``fn`` is used everywhere else and
+            must agree with it.
     """
 
     expr: str
     fn: Callable
     touch: bool = True
+    jac_fn: Callable | None = None
 
 
 def _compile_side(text: str, names: set, where: str):

@@ -13,7 +13,11 @@ __all__ = ["newton", "value_and_jacobian"]
 
 def value_and_jacobian(G, v):
     """``(G(v), dG/dv)`` with one primal evaluation (forward mode)."""
-    jac, val = jax.jacfwd(lambda w: (G(w), G(w)), has_aux=True)(v)
+    def both(w):
+        g = G(w)
+        return g, g  # the value as the auxiliary output: one evaluation, not two
+
+    jac, val = jax.jacfwd(both, has_aux=True)(v)
     return val, jac
 
 

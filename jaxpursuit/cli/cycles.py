@@ -99,9 +99,11 @@ def add_first_cycle_options(c, hopf_help: str) -> None:
                    help="with --orbit: the longest time searched for a return (100)")
     c.add_argument("--steps", type=int, default=200,
                    help="fixed Runge-Kutta steps per period (200)")
-    c.add_argument("--method", choices=("rk8", "kvaerno5"), default="rk8",
-                   help="the flow's integrator: rk8 (explicit 8th order, default) or "
-                   "kvaerno5 (implicit, for stiff cycles)")
+    # jaxpursuit.cycles.METHODS, spelled out: the command line imports the package lazily
+    c.add_argument("--method", choices=("rk8", "rk8-compact", "kvaerno5"), default="rk8",
+                   help="the flow's integrator: rk8 (explicit 8th order, default), "
+                   "rk8-compact (the same, a smaller program: a shorter compile, a slower "
+                   "run) or kvaerno5 (implicit, for stiff cycles)")
     c.add_argument("--segments", type=int, default=1, help="shooting segments (1)")
 
 

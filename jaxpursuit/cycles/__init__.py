@@ -12,15 +12,15 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   cycles and period doubling) as a dataset, through the grid machinery of sweeps.
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
 - :func:`flow`: the differentiable fixed-step RK flow used throughout (explicit 8th order,
-  or the implicit Kvaerno5 for stiff cycles).
+  or the implicit Kvaerno5 for stiff cycles; :data:`METHODS`).
 """
 
 from ._family import continue_cycles, describe
-from ._flow import flow
+from ._flow import METHODS, flow
 from ._result import CycleBranch, CycleStatus
 from ._shooting import floquet, monodromy, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles"]
+           "floquet", "flow", "METHODS", "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles"]

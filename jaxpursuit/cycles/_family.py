@@ -32,6 +32,7 @@ from ._shooting import (
     check_winding,
     floquet,
     monodromy,
+    monodromy_of_jacobian,
     section_params,
     shooting_model,
 )
@@ -40,12 +41,22 @@ from ._start import CycleGuess
 __all__ = ["continue_cycles", "describe"]
 
 
+def _monodromy_level(sm: Model, expr: str, of_m):
+    """A level ``of_m(M)`` of the monodromy ``M``: from the shooting residual's Jacobian
+    where the engine has it (each point, each refinement step), else integrated."""
+    def g(u, p):
+        return of_m(monodromy(sm, u, p))
+
+    def g_jac(u, p, J):
+        return of_m(monodromy_of_jacobian(sm, J))
+
+    g.__name__ = expr
+    return Level(expr, g, touch=False, jac_fn=g_jac)
+
+
 def _pd_level(sm: Model):
-    def pd(u, p):
-        n = sm.shooting["n"]
-        return jnp.linalg.det(monodromy(sm, u, p) + jnp.eye(n))
-    pd.__name__ = "det(M+I)"
-    return Level("det(M+I)", pd, touch=False)
+    n = sm.shooting["n"]
+    return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)))
 
 
 NS_EXPR = "mu_i mu_j = 1"
@@ -58,8 +69,7 @@ def _ns_level(sm: Model):
     refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
     n = sm.shooting["n"]
 
-    def ns(u, p):
-        M = monodromy(sm, u, p)
+    def ns(M):
         if n == 3:
             return jnp.linalg.det(M) - 1.0
         mu = jnp.linalg.eigvals(M)
@@ -67,8 +77,7 @@ def _ns_level(sm: Model):
         i, j = jnp.triu_indices(n, 1)
         f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
         return jnp.real(jnp.prod(f))
-    ns.__name__ = NS_EXPR
-    return Level(NS_EXPR, ns, touch=False)
+    return _monodromy_level(sm, NS_EXPR, ns)
 
 
 #: A cycle is neutral where every nontrivial multiplier is this close to the unit circle
@@ -127,8 +136,9 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
         settings: :class:`jaxpursuit.Settings` for the engine.
         steps: RK steps per period (see :func:`shooting_model`).
         segments: shooting segments.
-        method: the flow's integrator, ``"rk8"`` or ``"kvaerno5"`` for stiff cycles (see
-            :func:`shooting_model`; a period-doubling start keeps the event's).
+        method: the flow's integrator, ``"rk8"``, ``"rk8-compact"`` or ``"kvaerno5"``
+            for stiff cycles (see :func:`shooting_model`; a period-doubling start keeps
+            the event's).
         direction: as in :func:`jaxpursuit.continuation`.
         period_doubling: watch the level ``det(M + I)`` (a multiplier crossing -1);
             default: for models of three or more states (in the plane the multipliers are
@@ -264,6 +274,24 @@ def _describe_lanes(sm: Model, lanes, params, max_period) -> list:
     return out
 
 
+def _multipliers(M):
+    """Per monodromy matrix of ``M`` (``(count, n, n)``): the multipliers by decreasing
+    modulus, the trivial one's distance from 1, stability and neutrality (the other
+    multipliers inside the unit circle; all within :data:`NEUTRAL_TOL` of it)."""
+    cnt, n = M.shape[0], M.shape[-1]
+    if not cnt:
+        return (np.zeros((0, n), complex), np.zeros(0), np.zeros(0, bool),
+                np.zeros(0, bool))
+    mu = np.linalg.eigvals(M)
+    mu = np.take_along_axis(mu, np.argsort(-np.abs(mu), axis=1, kind="stable"), axis=1)
+    j = np.argmin(np.abs(mu - 1.0), axis=1)
+    err = np.abs(mu[np.arange(cnt), j] - 1.0)
+    others = np.abs(mu)[np.arange(n)[None, :] != j[:, None]].reshape(cnt, n - 1)
+    neutral = (n > 1) & np.all(np.abs(others - 1.0) < NEUTRAL_TOL, axis=1)
+    stable = np.all(others < 1.0, axis=1) & ~neutral
+    return mu, err, stable, neutral
+
+
 def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> CycleBranch:
     """A lane's :class:`CycleBranch` from its cycles and their orbits: the multipliers,
     stability and the cycle bifurcations among its events."""
@@ -271,18 +299,7 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
     base = sm.base_model
     name = b.param_name
     cnt = len(P)
-    mult = np.zeros((cnt, n), complex)
-    err = np.zeros(cnt)
-    stable, neutral = np.zeros(cnt, bool), np.zeros(cnt, bool)
-    for i in range(cnt):
-        mu = np.linalg.eigvals(M[i])
-        mu = mu[np.argsort(-np.abs(mu), kind="stable")]
-        j = int(np.argmin(np.abs(mu - 1.0)))
-        mult[i] = mu
-        err[i] = abs(mu[j] - 1.0)
-        others = np.abs(np.delete(mu, j))
-        neutral[i] = bool(others.size and np.all(np.abs(others - 1.0) < NEUTRAL_TOL))
-        stable[i] = bool(np.all(others < 1.0)) and not neutral[i]
+    mult, err, stable, neutral = _multipliers(M.reshape(cnt, n, n))
     shoot = sm.shooting
     setup = {"x_ref": list(x_ref), "v_ref": list(v_ref),
              "steps": int(shoot["steps"]), "segments": int(shoot["segments"]),
@@ -388,14 +405,22 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
                         period_doubling, neimark_sacker, max_period, guesses[0].winding)
     sec = section_params(sm, X, V)
     settings = settings or Settings()
-    # a batch (of one family, too: the one-branch program is compiled for runs of
-    # milliseconds, and a family of cycles integrates the flow at every step)
-    lane_params = {k: np.array([q[k] for q in others]) for k in keys}
-    lane_params.update({k: np.asarray(v) for k, v in sec.items()})
-    B = continuation_batch(prob, np.array([g.value for g in guesses]), stop,
-                           params=lane_params, x0=U0, settings=settings,
-                           direction=direction, bounds=bounds)
-    lanes = [jax.tree.map(lambda z, i=i: z[i], B) for i in range(len(guesses))]
+    sec = {k: np.asarray(v) for k, v in sec.items()}
+    if len(guesses) == 1:
+        # one family: the one-branch program, whose compile (LLVM level 0) is most of
+        # the wait; a batch's program is optimised for its run
+        lanes = [jax.device_get(continuation(
+            prob, guesses[0].value, stop, params={**others[0], **{k: v[0] for k, v in
+                                                                 sec.items()}},
+            x0=U0[0], settings=settings, direction=direction, bounds=bounds))]
+    else:
+        lane_params = {k: np.array([q[k] for q in others]) for k in keys}
+        lane_params.update(sec)
+        B = continuation_batch(prob, np.array([g.value for g in guesses]), stop,
+                               params=lane_params, x0=U0, settings=settings,
+                               direction=direction, bounds=bounds)
+        B = jax.device_get(B)  # the lanes sliced on the host: one transfer, not one a field
+        lanes = [jax.tree.map(lambda z, i=i: z[i], B) for i in range(len(guesses))]
     per_lane = [{**q, **{k: float(v[i]) for k, v in sec.items()}} for i, q in enumerate(others)]
     return _describe_lanes(sm, lanes, per_lane, max_period)
 

@@ -2,12 +2,16 @@
 ``lax.scan`` so that ``jax.jacfwd`` differentiates it exactly (the derivative of the
 discrete map, not an approximation of it).
 
-Two methods (:data:`METHODS`): ``"rk8"``, explicit 8th order (Dormand-Prince coefficients),
-and ``"kvaerno5"``, the implicit (ESDIRK, L-stable) 5th-order Kvaerno tableau for stiff
-cycles, whose step is bounded by accuracy, not by the fastest decay rate. Its implicit
-stages are solved by a fixed number of simplified Newton iterations with the Jacobian at
-the step's start, so the discrete map stays one straight-line program that forward-mode
-autodiff differentiates like the explicit one."""
+Three methods (:data:`METHODS`): ``"rk8"``, explicit 8th order (Dormand-Prince
+coefficients), its stages written out as one straight-line program; ``"rk8-compact"``, the
+same steps with the stages as a loop over the tableau's rows, a program a thirteenth the
+size that runs about three times slower: for a flow differentiated twice (the curves of
+cycle bifurcations of :mod:`jaxpursuit.curves` on a shooting model), where the compile is
+most of the wait; and ``"kvaerno5"``, the implicit (ESDIRK, L-stable) 5th-order Kvaerno
+tableau for stiff cycles, whose step is bounded by accuracy, not by the fastest decay
+rate. Its implicit stages are solved by a fixed number of simplified Newton iterations
+with the Jacobian at the step's start, so the discrete map stays one straight-line program
+that forward-mode autodiff differentiates like the explicit one."""
 
 from __future__ import annotations
 
@@ -38,21 +42,41 @@ _GAMMA = float(_KV.a_diagonal[1])
 NEWTON_ITERS = 8
 
 #: The fixed-step methods of :func:`flow`.
-METHODS = ("rk8", "kvaerno5")
+METHODS = ("rk8", "rk8-compact", "kvaerno5")
 
 
 def check_method(method) -> str:
     """``method`` if it is one of :data:`METHODS`, else a ``ModelError`` naming them."""
     if method not in METHODS:
         raise ModelError(f"unknown flow method {method!r}; use one of {', '.join(METHODS)} "
-                         "(kvaerno5 for stiff cycles)")
+                         "(kvaerno5 for stiff cycles, rk8-compact for a shorter compile)")
     return method
 
 
 def _rk_step(g, x, h):
-    """One explicit RK step of ``dx/ds = g(x)`` with step ``h``. The stages are a
-    ``fori_loop`` over the rows of the tableau (a small program to compile and to
-    differentiate, whatever the number of stages)."""
+    """One explicit RK step of ``dx/ds = g(x)`` with step ``h``, the stages written out
+    with the tableau's nonzero coefficients as constants: a straight-line program that
+    XLA fuses, where a loop over the tableau's rows would run each stage as separate
+    small kernels (the cost of a short flow is their launches, not their arithmetic)."""
+    ks = []
+    for i in range(_S):
+        inc = None
+        for j in range(i):
+            if _A[i, j] != 0.0:
+                term = float(_A[i, j]) * ks[j]
+                inc = term if inc is None else inc + term
+        ks.append(g(x if inc is None else x + h * inc))
+    out = None
+    for j in range(_S):
+        if _B[j] != 0.0:
+            term = float(_B[j]) * ks[j]
+            out = term if out is None else out + term
+    return x + h * out
+
+
+def _rk_step_compact(g, x, h):
+    """:func:`_rk_step` with the stages as a ``fori_loop`` over the rows of the tableau:
+    one stage in the program, whatever the number of stages."""
     A = jnp.asarray(_A)
 
     def stage(i, ks):
@@ -98,8 +122,8 @@ def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False,
         t0, t1: the scaled-time interval (``0, 1`` for the whole span; a sub-interval for
             one segment of multiple shooting).
         record: also return the states after every step.
-        method: ``"rk8"`` (explicit, the default) or ``"kvaerno5"`` (implicit, for stiff
-            problems); static.
+        method: ``"rk8"`` (explicit, the default), ``"rk8-compact"`` (the same, a smaller
+            program) or ``"kvaerno5"`` (implicit, for stiff problems); static.
 
     Returns:
         the end state ``(n,)``; with ``record``, also the ``(steps + 1, n)`` states.
@@ -110,7 +134,8 @@ def flow(f, x0, T, p, steps: int = 200, t0=0.0, t1=1.0, record: bool = False,
     def g(x):
         return T * jnp.asarray(f(x, p), jnp.float64)
 
-    step = {"rk8": _rk_step, "kvaerno5": _esdirk_step}[check_method(method)]
+    step = {"rk8": _rk_step, "rk8-compact": _rk_step_compact,
+            "kvaerno5": _esdirk_step}[check_method(method)]
 
     def body(x, _):
         y = step(g, x, h)

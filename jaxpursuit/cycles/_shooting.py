@@ -29,7 +29,8 @@ from ._flow import check_method, flow
 # the cycle, so the spectral detectors are off
 _DETECT = frozenset({"fold", "branch_point", "levels"})
 
-__all__ = ["shooting_model", "section_params", "monodromy", "floquet", "check_winding"]
+__all__ = ["shooting_model", "section_params", "monodromy", "monodromy_of_jacobian", "floquet",
+           "check_winding"]
 
 
 def _period_name(model: Model) -> str:
@@ -76,9 +77,12 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
             static).
         segments: the number of shooting segments (1: single shooting).
         guess: a default start state ``(x0 ..., T)`` of the augmented model.
-        method: the fixed-step integrator of the flow: ``"rk8"`` (explicit 8th order) or
-            ``"kvaerno5"`` (implicit, for stiff cycles: relaxation oscillations, a fast
-            decay beside the orbit); see :mod:`jaxpursuit.cycles._flow`.
+        method: the fixed-step integrator of the flow: ``"rk8"`` (explicit 8th order),
+            ``"rk8-compact"`` (the same steps as a smaller program: compiles faster where
+            the flow is differentiated twice, as in a curve of cycle bifurcations, and
+            runs slower) or ``"kvaerno5"`` (implicit, for stiff cycles: relaxation
+            oscillations, a fast decay beside the orbit); see
+            :mod:`jaxpursuit.cycles._flow`.
         winding: periodic state -> whole turns it makes in one period (a rotation: the
             orbit closes only modulo the state's period, ``x(T) = x(0) + w P``); the
             last segment's end is matched to the first point shifted by those turns.
@@ -192,6 +196,20 @@ def monodromy(sm: Model, u, p):
     M = jnp.eye(n)
     for i in range(m):
         M = Js[i] @ M
+    return M
+
+
+def monodromy_of_jacobian(sm: Model, J):
+    """The monodromy matrix from the Jacobian ``J`` of the shooting residual (its rows
+    and columns of the shooting points): with one segment its first block is
+    ``M - I``; with ``m`` segments the diagonal blocks are the segments' Jacobians
+    (the next point enters with ``-I``), multiplied in order."""
+    n, m, _ = _info(sm)
+    if m == 1:
+        return J[:n, :n] + jnp.eye(n)
+    M = jnp.eye(n)
+    for i in range(m):
+        M = J[i * n:(i + 1) * n, i * n:(i + 1) * n] @ M
     return M
 
 

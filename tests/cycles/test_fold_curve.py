@@ -29,8 +29,9 @@ def test_fold_of_cycles_as_a_curve():
     b0, w = 2.0, 2.0
     mu0 = -b0 ** 2 / 8  # the inner cycle of the family, below the fold in |mu|
     x0 = np.array([np.sqrt((b0 - np.sqrt(b0 ** 2 + 4 * mu0)) / 2), 0.0])
+    # rk8-compact: the curve differentiates the flow twice, where its compile dominates
     sm = cycles.shooting_model(MODEL, "mu", x0, params={"mu": mu0, "w": w, "b": b0},
-                               steps=24)
+                               steps=24, method="rk8-compact")
     c = curves.event_curve(sm, "fold", ("mu", "b"), start=mu0, stop=-2.0,
                            at={"b": b0, "w": w}, x0=list(x0) + [2 * np.pi / w],
                            range=(1.0, 3.0), throw=True)
