@@ -45,6 +45,14 @@ def _summary(cb, param: str, name: str) -> None:
     st = np.asarray(cb.stable)
     msg = ("period_unbounded: the period reached --max-period" if cb.status == "period_unbounded"
            else cb.branch.message)
+    end = cb.unbounded_end
+    if end:
+        msg += {"homoclinic": ", at a homoclinic orbit to the saddle at "
+                + ", ".join(f"{z:.8g}" for z in end.get("equilibrium", ())),
+                "saddle_node": ", at a saddle-node appearing on the cycle (no equilibrium on "
+                f"the orbit; slowest speed {end['min_speed']:.3g})"}.get(
+            end["kind"], ", at an equilibrium on the orbit that is neither a saddle nor a "
+            "saddle-node")
     lo, hi = float(cb.param.min()), float(cb.param.max())
     turns = "" if {lo, hi} == {float(cb.param[0]), float(cb.param[-1])} \
         else f" (in [{lo:.10g}, {hi:.10g}])"
@@ -155,7 +163,8 @@ def _write(args, model, eq, families, state, names) -> None:
             "cycles": [{"family": i + 1, "folds": cb.folds,
                         "period_doublings": cb.period_doublings,
                         "neimark_sackers": cb.neimark_sackers,
-                        "branch_points": cb.branch_points}
+                        "branch_points": cb.branch_points,
+                        "unbounded_end": cb.unbounded_end}
                        for i, cb in enumerate(families)]})
         wrote.append(args.events)
     if args.plot:

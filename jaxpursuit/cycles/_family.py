@@ -23,6 +23,7 @@ from ..branch import (
     continuation_batch,
 )
 from ..models import Model, ModelError, get_model
+from ._end import classify_end
 from ._flow import check_method, flow
 from ._result import CYCLE_FAILURES, CycleBranch, CycleStatus
 from ._shooting import (
@@ -319,8 +320,13 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
             nss.append({**e, "kind": "neimark_sacker",
                         "angle": float(np.abs(np.angle(pair[0]))),
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
+    end = None
+    if status == "period_unbounded" and cnt:
+        end = classify_end(base, U[-1, :n], float(T[-1]), {**params, name: float(P[-1])},
+                           int(shoot["steps"]) * int(shoot["segments"]), shoot["method"])
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps, neutral)
+                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps, neutral,
+                       end)
 
 
 #: Shooting problems kept for reuse: (model, param, steps, segments, method, levels,

@@ -54,6 +54,11 @@ class CycleBranch:
     multiplier crosses ``+1`` where another family crosses this one, e.g. a pitchfork
     that breaks a symmetry of the cycle), as event dicts; a period doubling or branch
     point is also a start of :func:`continue_cycles` (branch switching).
+    ``unbounded_end``: where the status is ``period_unbounded``, what the family ends at,
+    told from its last cycle (:mod:`jaxpursuit.cycles._end`): ``kind`` ``"homoclinic"``
+    (a saddle equilibrium on the orbit, with its ``equilibrium`` and ``eigenvalues``) or
+    ``"saddle_node"`` (no equilibrium on the orbit yet: the bottleneck of a saddle-node
+    about to appear on it), the orbit's ``slowest_point`` and ``min_speed``; else ``None``.
     """
 
     branch: object
@@ -72,6 +77,7 @@ class CycleBranch:
     status: str = ""
     branch_points: list = field(default_factory=list)
     neutral: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    unbounded_end: dict | None = None
 
     @property
     def message(self) -> str:
@@ -109,7 +115,8 @@ class CycleBranch:
         ``multipliers`` (``point, multiplier``; complex), ``trivial_error``, ``stable``,
         ``neutral``;
         the fold, period-doubling, Neimark-Sacker and branch-point parameter values over
-        their own dimensions; ``attrs``: ``param``, ``status``, ``message``."""
+        their own dimensions; ``attrs``: ``param``, ``status``, ``message``,
+        ``unbounded_end`` (its kind, or empty)."""
         states = list(self.model.base_model.states)
         ps = lambda evs: np.array([e["param"] for e in evs], float)  # noqa: E731
         return _tables.dataset({
@@ -127,4 +134,5 @@ class CycleBranch:
             "branch_point": (("branch_point",), ps(self.branch_points)),
         }, coords={self.branch.param_name: ("point", self.param), "state": states},
             attrs={"param": self.branch.param_name, "status": self.status,
-                   "message": self.message})
+                   "message": self.message,
+                   "unbounded_end": (self.unbounded_end or {}).get("kind", "")})
