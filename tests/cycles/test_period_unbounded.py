@@ -35,7 +35,7 @@ def _f(s, p):
 MODEL = jp.Model("snic", _f, ("x", "y"), {"mu": jp.Param(2.0)}, guess=(0.0, 1.0))
 
 
-def test_period_grows_to_max_period():
+def test_period_grows_to_max_period(capsys):
     T = lambda mu: 2 * math.pi / math.sqrt(mu * mu - 1)  # noqa: E731
     g = cycles.CycleGuess("mu", 2.0, np.array([0.0, 1.0]), T(2.0))
     cb = cycles.continue_cycles(MODEL, "mu", g, 0.5, steps=400, max_period=40.0,
@@ -52,6 +52,10 @@ def test_period_grows_to_max_period():
     assert end["slowest_point"] == pytest.approx([1.0, 0.0], abs=1e-2)
     # the slowest speed on the circle is mu - 1, at theta = 0
     assert end["min_speed"] == pytest.approx(cb.param[-1] - 1.0, rel=1e-2)
+    from jaxpursuit.cli.cycles import _summary
+
+    _summary(cb, "mu", "family 1")
+    assert "at a saddle-node appearing on the cycle" in capsys.readouterr().out
     with pytest.raises(jp.ModelError, match="max_period"):
         cycles.continue_cycles(MODEL, "mu", g, 0.5, max_period=1.0)
 
@@ -65,7 +69,7 @@ HOMOCLINIC = jp.Model("homoclinic_loop", _homoclinic, ("x", "y"),
                       {"mu": jp.Param(1.2), "eps": jp.Param(0.2)}, guess=(1.0, 0.0))
 
 
-def test_homoclinic_end():
+def test_homoclinic_end(capsys):
     """The cycles from the Hopf point grow into the homoclinic loop of the saddle at the
     origin: the family ends at max_period with the end told as homoclinic, the saddle and
     its eigenvalues in closed form, near Melnikov's mu = 4/5."""
@@ -88,3 +92,7 @@ def test_homoclinic_end():
     root = math.sqrt((eps * mu) ** 2 + 4)
     assert lam == pytest.approx([(eps * mu - root) / 2, (eps * mu + root) / 2], rel=1e-10)
     assert end["distance"] < 1e-2  # the orbit passes that close to the saddle
+    from jaxpursuit.cli.cycles import _summary
+
+    _summary(cb, "mu", "family 1")
+    assert "at a homoclinic orbit to the saddle at 0, 0" in capsys.readouterr().out
