@@ -35,6 +35,7 @@ from ._shooting import (
     monodromy,
     monodromy_of_jacobian,
     section_params,
+    segments_product,
     shooting_model,
 )
 from ._start import CycleGuess
@@ -226,10 +227,14 @@ def _orbits(sm, name, U, P, Q):
     def one(u, value, q):
         p = base.parameters({**q, name: value})
         xs, T = _unpack(u, n, m)
-        trajs = jax.vmap(lambda y: flow(base.f, y, T / m, p, k, record=True,
-                                        method=sm.shooting["method"])[1])(xs)
+
+        def segment(y):  # its end (differentiated: the segment's Jacobian) and its orbit
+            return flow(base.f, y, T / m, p, k, record=True, method=sm.shooting["method"])
+
+        # the orbit and the monodromy from one integration with its tangents
+        Js, trajs = jax.vmap(jax.jacfwd(segment, has_aux=True))(xs)
         flat = trajs.reshape(-1, n)
-        return T, flat.min(0), flat.max(0), monodromy(sm, u, p)
+        return T, flat.min(0), flat.max(0), segments_product(Js)
 
     return jax.vmap(one)(U, P, Q)
 

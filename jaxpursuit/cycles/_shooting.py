@@ -193,8 +193,13 @@ def monodromy(sm: Model, u, p):
     f = sm.base_model.f
     meth = sm.shooting["method"]
     Js = jax.vmap(lambda x: jax.jacfwd(lambda y: flow(f, y, T / m, p, k, method=meth))(x))(xs)
-    M = jnp.eye(n)
-    for i in range(m):
+    return segments_product(Js)
+
+
+def segments_product(Js):
+    """The monodromy matrix from the segments' Jacobians ``(m, n, n)``, in order."""
+    M = jnp.eye(Js.shape[-1])
+    for i in range(Js.shape[0]):
         M = Js[i] @ M
     return M
 
@@ -207,10 +212,8 @@ def monodromy_of_jacobian(sm: Model, J):
     n, m, _ = _info(sm)
     if m == 1:
         return J[:n, :n] + jnp.eye(n)
-    M = jnp.eye(n)
-    for i in range(m):
-        M = J[i * n:(i + 1) * n, i * n:(i + 1) * n] @ M
-    return M
+    return segments_product(jnp.stack([J[i * n:(i + 1) * n, i * n:(i + 1) * n]
+                                       for i in range(m)]))
 
 
 def floquet(sm: Model, u, p):
