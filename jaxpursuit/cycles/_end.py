@@ -14,8 +14,10 @@ Both end a family with the status ``period_unbounded`` (:func:`continue_cycles` 
    hyperbolic with eigenvalues on both sides of the imaginary axis (a saddle, or a
    saddle-focus in three or more dimensions). A **saddle-node** end has none before the
    saddle-node appears (the family ends before it, at ``max_period``): Newton does not
-   converge near the orbit; or, at the saddle-node itself, the equilibrium has an
-   eigenvalue within :data:`ZERO` (relative) of zero.
+   converge near the orbit; or, at the saddle-node itself, the equilibrium has a real
+   eigenvalue within :data:`ZERO` (relative) of zero. The type of the equilibrium is
+   :func:`jaxpursuit.stability.classify`'s (``saddle``, ``saddle-focus``,
+   ``non-hyperbolic``, ...).
 
 The result is a dict (:attr:`CycleBranch.unbounded_end`): ``kind`` (``"homoclinic"``,
 ``"saddle_node"`` or ``"unclassified"``: an equilibrium on the orbit that is neither), the
@@ -33,6 +35,7 @@ import numpy as np
 
 from .._compile import jit
 from ..branch import find_equilibrium
+from ..stability import NON_HYPERBOLIC, SADDLE, SADDLE_FOCUS, classify, type_name
 from ._flow import flow
 
 __all__ = ["classify_end", "NEAR", "ZERO"]
@@ -40,7 +43,8 @@ __all__ = ["classify_end", "NEAR", "ZERO"]
 #: An equilibrium is on the orbit when it lies within this fraction of the orbit's
 #: diameter from the orbit's slowest point.
 NEAR = 0.05
-#: An eigenvalue counts as zero (a saddle-node) below this fraction of the largest modulus.
+#: A real part counts as zero (a saddle-node) below this fraction of ``1 + max |lambda|``
+#: (the ``rtol`` of :func:`jaxpursuit.stability.classify`).
 ZERO = 1e-3
 
 
@@ -79,13 +83,10 @@ def classify_end(model, x0, period, params, steps: int, method: str = "rk8") -> 
         return {"kind": "saddle_node", **out}
     lam = np.linalg.eigvals(np.asarray(jax.jacfwd(lambda x: jnp.asarray(model.f(x, p)))(
         jnp.asarray(x_e))))
-    out.update(equilibrium=[float(z) for z in x_e], distance=dist,
+    _, code = classify(jnp.asarray(lam), ZERO)  # real parts below ZERO (relative) are zero
+    code = int(code)
+    out.update(equilibrium=[float(z) for z in x_e], distance=dist, type=type_name(code),
                eigenvalues=[[float(z.real), float(z.imag)] for z in lam])
-    big = float(np.max(np.abs(lam)))
-    if float(np.min(np.abs(lam))) <= ZERO * big:
-        kind = "saddle_node"
-    elif np.any(lam.real > 0) and np.any(lam.real < 0):
-        kind = "homoclinic"
-    else:
-        kind = "unclassified"
+    kind = {SADDLE: "homoclinic", SADDLE_FOCUS: "homoclinic",
+            NON_HYPERBOLIC: "saddle_node"}.get(code, "unclassified")
     return {"kind": kind, **out}

@@ -86,7 +86,7 @@ def test_homoclinic_end(capsys):
     mu = cb.param[-1]
     assert mu == pytest.approx(0.8, abs=2e-3)
     end = cb.unbounded_end
-    assert end["kind"] == "homoclinic"
+    assert end["kind"] == "homoclinic" and end["type"] == "saddle"
     np.testing.assert_allclose(end["equilibrium"], [0.0, 0.0], atol=1e-12)
     lam = sorted(z[0] for z in end["eigenvalues"])
     root = math.sqrt((eps * mu) ** 2 + 4)
