@@ -7,11 +7,11 @@ coefficients), its stages written out as one straight-line program; ``"rk8-compa
 same steps with the stages as a loop over the tableau's rows, one stage in the program
 instead of thirteen, which runs about three times slower: for a flow differentiated twice
 (the curves of cycle bifurcations of :mod:`jaxpursuit.curves` on a shooting model), where
-the compile is most of the wait; and ``"kvaerno5"``, the implicit (ESDIRK, L-stable) 5th-
-order Kvaerno tableau for stiff cycles, whose step is bounded by accuracy, not by the
+the compile is most of the wait; and ``"kvaerno5"``, the implicit (ESDIRK, L-stable)
+5th-order Kvaerno tableau for stiff cycles, whose step is bounded by accuracy, not by the
 fastest decay rate. Its implicit stages are solved by a fixed number of simplified Newton
-iterations with the Jacobian at the step's start, so the discrete map stays one straight-
-line program that forward-mode autodiff differentiates like the explicit one."""
+iterations with the Jacobian at the step's start, so the discrete map stays one
+straight-line program that forward-mode autodiff differentiates like the explicit one."""
 
 from __future__ import annotations
 
