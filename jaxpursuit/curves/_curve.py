@@ -16,6 +16,7 @@ from ..branch import (
     FAILURES,
     BranchStatus,
     ContinuationProblem,
+    Level,
     Settings,
     continuation,
     engagement_condition,
@@ -51,21 +52,26 @@ def curve_settings() -> Settings:
     return Settings(max_steps=256, max_events=16, ds=0.01, ds_max=0.05)
 
 
-def parse_event(model, text: str | None):
-    """``(kind, level)`` from ``"fold"``, ``"hopf"``, ``"boundary"`` or ``"level:EXPR=V"``;
-    ``None`` is the model's engagement condition (its first level, else the boundary).
+def parse_event(model, text):
+    """``(kind, level)`` from ``"fold"``, ``"hopf"``, ``"boundary"``, ``"level:EXPR=V"`` or
+    a :class:`~jaxpursuit.branch.Level`; ``None`` is the model's engagement condition (its
+    first level, else the boundary).
 
     Arguments:
         model: a :class:`~jaxpursuit.models.Model`.
         text: ``"fold"``, ``"hopf"``, ``"boundary"`` (the singular line, for a model with
-            ``domain`` and ``f_regular``), ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``), or
-            ``None``.
+            ``domain`` and ``f_regular``), ``"level:EXPR=VALUE"`` (e.g. ``"level:k=1"``), a
+            :class:`~jaxpursuit.branch.Level` (any test function ``g(x, p)`` of the
+            model's states and parameters, such as a cycle's period-doubling test from
+            :func:`jaxpursuit.cycles.bifurcation_level`), or ``None``.
 
     Returns:
         ``(kind, level)``: ``kind`` is ``"fold"``, ``"hopf"``, ``"boundary"`` or
         ``"level"``; ``level`` is a :class:`~jaxpursuit.branch.Level` (``None`` for fold
         and hopf). Raises :class:`CurveError` for other text.
     """
+    if isinstance(text, Level):
+        return "level", text
     if text is None:
         kind, expr = engagement_condition(model, None)
         text = "boundary" if kind == "boundary" else f"level:{expr}"
@@ -75,13 +81,11 @@ def parse_event(model, text: str | None):
         if model.domain is None or model.f_regular is None:
             raise CurveError(f"model {model.name!r} has no singular boundary with a "
                              "desingularized field; choose fold, hopf or level:EXPR=VALUE")
-        from ..branch import Level
-
         return "boundary", Level("boundary", model.domain)
-    if text.startswith("level:"):
+    if isinstance(text, str) and text.startswith("level:"):
         return "level", parse_level(model, text[len("level:"):])
-    raise CurveError(f"event must be fold, hopf, boundary or level:EXPR=VALUE (e.g. "
-                     f"level:k=1), got {text!r}")
+    raise CurveError(f"event must be fold, hopf, boundary, level:EXPR=VALUE (e.g. "
+                     f"level:k=1) or a Level, got {text!r}")
 
 
 def curve_problem(model, spec: EventSpec, frees, cont, logs=None, extra=(), levels=(),
@@ -130,8 +134,8 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
 
     Arguments:
         model: a model or its name.
-        event: ``"fold"``, ``"hopf"``, ``"boundary"``, ``"level:EXPR=VALUE"`` or ``None``
-            (the engagement condition).
+        event: ``"fold"``, ``"hopf"``, ``"boundary"``, ``"level:EXPR=VALUE"``, a
+            :class:`~jaxpursuit.branch.Level` or ``None`` (the engagement condition).
         param: the branch parameter.
         start, stop: its range.
         params: the other parameters.
@@ -154,8 +158,9 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     found = [e for e in b.event_list() if e["kind"] == want
              and (kind != "level" or e.get("expr") == level.expr)]
     if not found:
+        name = level.expr if kind == "level" else event
         raise CurveError(
-            f"no {event or 'engagement'} event on the branch of {model.name!r} in {param} "
+            f"no {name or 'engagement'} event on the branch of {model.name!r} in {param} "
             f"from {start:g} to {stop:g} ({b.message}); widen the range or choose another "
             "event or start point")
     e = found[0]
@@ -420,8 +425,6 @@ def _make_curve(model, spec, prob, aug, B, logs, frees, params, fixed, held, lim
 def _limits(model, branch: str, hold: float) -> tuple:
     """The limits of a reachable set as alternative conditions: the branch parameter at
     ``hold`` (named ``"BRANCH=HOLD"``), then each declared constraint's margin at zero."""
-    from ..branch import Level
-
     def held(x, q):
         return q[branch] - hold
 

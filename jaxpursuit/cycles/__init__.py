@@ -11,16 +11,21 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   quantities read off it (the period and state range at given values, the first fold of
   cycles and period doubling) as a dataset, through the grid machinery of sweeps.
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
+- :func:`bifurcation_level`: the test function of a period doubling or a Neimark-Sacker
+  point as a level, which :func:`jaxpursuit.curves.event_curve` continues in two
+  parameters.
 - :func:`flow`: the differentiable fixed-step RK flow used throughout (explicit 8th order,
   or the implicit Kvaerno5 for stiff cycles; :data:`METHODS`).
 """
 
 from ._family import continue_cycles, describe
 from ._flow import METHODS, flow
+from ._levels import BIFURCATIONS, bifurcation_level
 from ._result import CycleBranch, CycleStatus
 from ._shooting import floquet, monodromy, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "METHODS", "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles"]
+           "floquet", "flow", "METHODS", "bifurcation_level", "BIFURCATIONS", "CycleGuess",
+           "CycleBranch", "CycleStatus", "sweep_cycles"]

@@ -17,7 +17,6 @@ from .._compile import jit
 from ..branch import (
     STATUS,
     ContinuationProblem,
-    Level,
     Settings,
     continuation,
     continuation_batch,
@@ -25,6 +24,7 @@ from ..branch import (
 from ..models import Model, ModelError, get_model
 from ._end import classify_end
 from ._flow import check_method, flow
+from ._levels import NS_EXPR, PERIOD_EXPR, _cycle_levels
 from ._result import CYCLE_FAILURES, CycleBranch, CycleStatus
 from ._shooting import (
     _DETECT,
@@ -32,8 +32,6 @@ from ._shooting import (
     _unpack,
     check_winding,
     floquet,
-    monodromy,
-    monodromy_of_jacobian,
     section_params,
     segments_product,
     shooting_model,
@@ -43,70 +41,10 @@ from ._start import CycleGuess
 __all__ = ["continue_cycles", "describe"]
 
 
-def _monodromy_level(sm: Model, expr: str, of_m):
-    """A level ``of_m(M)`` of the monodromy ``M``: from the shooting residual's Jacobian
-    where the engine has it (each point, each refinement step), else integrated."""
-    def g(u, p):
-        return of_m(monodromy(sm, u, p))
-
-    def g_jac(u, p, J):
-        return of_m(monodromy_of_jacobian(sm, J))
-
-    g.__name__ = expr
-    return Level(expr, g, touch=False, jac_fn=g_jac)
-
-
-def _pd_level(sm: Model):
-    n = sm.shooting["n"]
-    return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)))
-
-
-NS_EXPR = "mu_i mu_j = 1"
-
-
-def _ns_level(sm: Model):
-    """The Neimark-Sacker test: the product of ``mu_i mu_j - 1`` over the pairs of
-    nontrivial multipliers, zero where two of them have product 1 (a complex pair on the
-    unit circle, or a real pair ``mu, 1/mu``: a neutral saddle cycle, told apart after
-    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
-    n = sm.shooting["n"]
-
-    def ns(M):
-        if n == 3:
-            return jnp.linalg.det(M) - 1.0
-        mu = jnp.linalg.eigvals(M)
-        keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
-        i, j = jnp.triu_indices(n, 1)
-        f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
-        return jnp.real(jnp.prod(f))
-    return _monodromy_level(sm, NS_EXPR, ns)
-
-
 #: A cycle is neutral where every nontrivial multiplier is this close to the unit circle
 #: (the accuracy the multipliers are computed to): an elliptic cycle of a conservative or
 #: reversible system, neither attracting nor repelling to first order.
 NEUTRAL_TOL = 1e-8
-
-PERIOD_EXPR = "period=max_period"
-
-
-def _period_level(max_period: float):
-    def g(u, p):
-        return u[-1] - max_period
-    g.__name__ = PERIOD_EXPR
-    return Level(PERIOD_EXPR, g, touch=False)
-
-
-def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker, max_period=None):
-    """The user's levels, then the period-doubling and Neimark-Sacker tests (each by
-    default for three or more states: in the plane the one nontrivial multiplier is
-    ``exp(int div f dt) > 0``)."""
-    n = sm.shooting["n"]
-    pd = n >= 3 if period_doubling is None else period_doubling
-    ns = n >= 3 if neimark_sacker is None else neimark_sacker
-    return (tuple(levels) + ((_pd_level(sm),) if pd else ())
-            + ((_ns_level(sm),) if ns and n >= 3 else ())
-            + ((_period_level(float(max_period)),) if max_period is not None else ()))
 
 
 def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None,

@@ -119,7 +119,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         reach ``v``). A grid point whose guess fails, or whose family cannot start, has
         its status and NaN values; the others are computed.
     """
-    from ._family import _cycle_levels, _problem
+    from ._family import _problem
+    from ._levels import _cycle_levels
 
     model = get_model(model)
     grid, fixed, at = _check(model, param, method, grid, log, params, at, guess)

@@ -1,0 +1,116 @@
+"""The test functions of cycle bifurcations, as levels of the shooting model.
+
+Each is a function of the monodromy matrix ``M`` of the cycle ``(x0, T)``: zero at a
+period doubling (``det(M + I)``, a multiplier at ``-1``) or at a Neimark-Sacker point (two
+nontrivial multipliers with product 1). A family watches them as level events;
+:func:`bifurcation_level` hands one to :func:`jaxpursuit.curves.event_curve`, which
+continues its zero in two parameters like any level of a model (a fold of cycles is the
+engine's own fold, and needs no level).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ..branch import Level
+from ..models import Model, ModelError
+from ._shooting import monodromy, monodromy_of_jacobian
+
+__all__ = ["bifurcation_level", "BIFURCATIONS"]
+
+
+def _monodromy_level(sm: Model, expr: str, of_m):
+    """A level ``of_m(M)`` of the monodromy ``M``: from the shooting residual's Jacobian
+    where the engine has it (each point, each refinement step), else integrated."""
+    def g(u, p):
+        return of_m(monodromy(sm, u, p))
+
+    def g_jac(u, p, J):
+        return of_m(monodromy_of_jacobian(sm, J))
+
+    g.__name__ = expr
+    return Level(expr, g, touch=False, jac_fn=g_jac)
+
+
+def _pd_level(sm: Model):
+    n = sm.shooting["n"]
+    return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)))
+
+
+NS_EXPR = "mu_i mu_j = 1"
+
+
+def _ns_level(sm: Model):
+    """The Neimark-Sacker test: the product of ``mu_i mu_j - 1`` over the pairs of
+    nontrivial multipliers, zero where two of them have product 1 (a complex pair on the
+    unit circle, or a real pair ``mu, 1/mu``: a neutral saddle cycle, told apart after
+    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
+    n = sm.shooting["n"]
+
+    def ns(M):
+        if n == 3:
+            return jnp.linalg.det(M) - 1.0
+        mu = jnp.linalg.eigvals(M)
+        keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
+        i, j = jnp.triu_indices(n, 1)
+        f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
+        return jnp.real(jnp.prod(f))
+    return _monodromy_level(sm, NS_EXPR, ns)
+
+
+PERIOD_EXPR = "period=max_period"
+
+
+def _period_level(max_period: float):
+    def g(u, p):
+        return u[-1] - max_period
+    g.__name__ = PERIOD_EXPR
+    return Level(PERIOD_EXPR, g, touch=False)
+
+
+def _cycle_levels(sm: Model, levels, period_doubling, neimark_sacker, max_period=None):
+    """The user's levels, then the period-doubling and Neimark-Sacker tests (each by
+    default for three or more states: in the plane the one nontrivial multiplier is
+    ``exp(int div f dt) > 0``)."""
+    n = sm.shooting["n"]
+    pd = n >= 3 if period_doubling is None else period_doubling
+    ns = n >= 3 if neimark_sacker is None else neimark_sacker
+    return (tuple(levels) + ((_pd_level(sm),) if pd else ())
+            + ((_ns_level(sm),) if ns and n >= 3 else ())
+            + ((_period_level(float(max_period)),) if max_period is not None else ()))
+
+
+#: The cycle bifurcations :func:`bifurcation_level` gives a test function of.
+BIFURCATIONS = ("period_doubling", "neimark_sacker")
+
+
+def bifurcation_level(sm: Model, kind: str) -> Level:
+    """The test function of a cycle bifurcation on the shooting model ``sm``, as a level:
+    an event of ``sm``'s branches where it crosses zero, and a condition that
+    :func:`jaxpursuit.curves.event_curve` continues in two parameters (the curve of
+    period doublings or of Neimark-Sacker points, with the cycle, its period and the free
+    parameter as unknowns).
+
+    Arguments:
+        sm: a shooting model (:func:`jaxpursuit.cycles.shooting_model`).
+        kind: ``"period_doubling"`` (``det(M + I)``) or ``"neimark_sacker"`` (the product
+            of ``mu_i mu_j - 1`` over pairs of nontrivial multipliers; ``det M - 1`` for
+            three states), for three or more states.
+
+    Returns:
+        a :class:`jaxpursuit.Level` named as the events of a family name it
+        (``"det(M+I)"``, ``"mu_i mu_j = 1"``). Raises :class:`jaxpursuit.ModelError` for
+        another kind, a model that is not a shooting model, or a planar one (whose one
+        nontrivial multiplier is positive and has no partner).
+    """
+    info = getattr(sm, "shooting", None)
+    if info is None:
+        raise ModelError(f"model {getattr(sm, 'name', sm)!r} is not a shooting model; build "
+                         "one with jaxpursuit.cycles.shooting_model(model, param, x_ref)")
+    if kind not in BIFURCATIONS:
+        raise ModelError(f"kind must be one of {', '.join(BIFURCATIONS)}, got {kind!r} (a "
+                         "fold of cycles is the curve event 'fold')")
+    if info["n"] < 3:
+        raise ModelError(f"a planar cycle has one nontrivial multiplier, exp(int div f dt) > "
+                         f"0: no {kind.replace('_', '-')} in {info['n']} states")
+    return _pd_level(sm) if kind == "period_doubling" else _ns_level(sm)
