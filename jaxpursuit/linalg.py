@@ -23,6 +23,7 @@ __all__ = [
     "eigvals",
     "char_poly",
     "hopf_test",
+    "compound2",
     "discriminant",
     "pair_test",
     "complex_pairs",
@@ -322,6 +323,25 @@ def hopf_test(J, lam=None):
     lam = eigvals(J) if lam is None else lam
     i, j = jnp.triu_indices(n, 1)
     return jnp.real(jnp.prod(lam[i] + lam[j]))
+
+
+def compound2(M):
+    """The second compound matrix of ``M`` (its exterior square), whose eigenvalues are the
+    products ``mu_i mu_j`` (``i < j``) of the eigenvalues of ``M``: the entry of rows
+    ``i < j`` and columns ``k < l`` (in :func:`jax.numpy.triu_indices` order) is the minor
+    ``M_ik M_jl - M_il M_jk``. Polynomial in the entries of ``M``, so
+    ``det(compound2(M) - I)`` is a smooth test for two eigenvalues with product 1.
+
+    Arguments:
+        M: ``(n, n)`` real matrix, ``n >= 2``.
+
+    Returns:
+        the ``(n (n - 1) / 2)``-square matrix.
+    """
+    n = M.shape[-1]
+    i, j = jnp.triu_indices(n, 1)
+    return (M[i[:, None], i[None, :]] * M[j[:, None], j[None, :]]
+            - M[i[:, None], j[None, :]] * M[j[:, None], i[None, :]])
 
 
 def discriminant(J, lam=None):

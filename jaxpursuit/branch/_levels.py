@@ -37,12 +37,17 @@ class Level:
             instead of ``fn`` (a test function of ``J``, such as one of the monodromy of a
             cycle, is then not differentiated twice). ``fn`` is used everywhere else and
             must agree with it.
+        codim2: levels of the same model whose zeros along a curve of this level's zero
+            (:func:`jaxpursuit.curves.event_curve`) are its codimension-two points, reported
+            as that curve's events under their ``expr`` (the strong resonances along a
+            curve of Neimark-Sacker points of cycles).
     """
 
     expr: str
     fn: Callable
     touch: bool = True
     jac_fn: Callable | None = None
+    codim2: tuple = ()
 
 
 def _compile_side(text: str, names: set, where: str):

@@ -101,7 +101,11 @@ def augmented_model(model: Model, spec: EventSpec, frees: tuple, cont: str, logs
     def on_aug(fn):
         return lambda y, q: fn(*unpack(y, q))
 
-    levels = [Level(name, on_aug(fn), touch=False) for name, fn in codim2_tests(model, spec)]
+    def on_aug_jac(jac_fn):  # the field's F_x is the curve Jacobian's leading n x n block
+        return None if jac_fn is None else (lambda y, q, J: jac_fn(*unpack(y, q), J[:n, :n]))
+
+    levels = [Level(name, on_aug(fn), touch=False, jac_fn=on_aug_jac(jfn))
+              for name, fn, jfn in codim2_tests(model, spec)]
     # the other declared limits: where one starts to bind along the curve
     taken = {lev.expr for lev in extra} | {lev.expr for lev in switch}
     levels += [Level(c, on_aug(fn)) for c, fn in model.constraints.items() if c not in taken]

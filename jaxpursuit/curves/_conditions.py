@@ -221,28 +221,33 @@ def lyapunov1(F, x):
 
 
 def codim2_tests(model, spec: EventSpec):
-    """``[(name, test(x, q))]``: the codimension-two test functions along a curve of the
-    event ``spec`` (zeros are the codimension-two points)."""
+    """``[(name, test(x, q), jac_test(x, q, J) or None)]``: the codimension-two test
+    functions along a curve of the event ``spec`` (zeros are the codimension-two points);
+    ``jac_test``, where given, is the same test from the Jacobian ``J = F_x`` of the
+    event's field at the point, which the engine has there (a block of the curve's own
+    Jacobian), so the field is not differentiated again. A level event's tests are its
+    :attr:`~jaxpursuit.branch.Level.codim2`."""
     F = field(model, spec)
     n = model.n
+    if spec.kind in ("level", "touch"):
+        return [(lev.expr, lev.fn, lev.jac_fn) for lev in spec.level.codim2]
 
     def jac(x, q):
         return jax.jacfwd(lambda z: jnp.asarray(F(z, q), jnp.float64))(x)
 
+    def of_jac(test):  # a test of F_x: (test(x, q), jac_test(x, q, J))
+        return (lambda x, q: test(jac(x, q))), (lambda x, q, J: test(J))
+
     tests = []
     if spec.kind == "fold" and n >= 2:
         # c_1: the coefficient of lambda (a second zero eigenvalue)
-        tests.append(("bogdanov_takens", lambda x, q: char_coeffs(jac(x, q))[-2]))
-        if n >= 3:
-            def zh(x, q):
-                return _pair_sum_test(char_coeffs(jac(x, q))[:-1])
-
-            if _pair_sum_test((0.0,) * (n - 1)) is not None:
-                tests.append(("zero_hopf", zh))
+        tests.append(("bogdanov_takens", *of_jac(lambda J: char_coeffs(J)[-2])))
+        if n >= 3 and _pair_sum_test((0.0,) * (n - 1)) is not None:
+            tests.append(("zero_hopf", *of_jac(lambda J: _pair_sum_test(char_coeffs(J)[:-1]))))
     elif spec.kind == "hopf" and n >= 2:
-        tests.append(("bogdanov_takens", lambda x, q: omega2(jac(x, q))))
+        tests.append(("bogdanov_takens", *of_jac(omega2)))
         if n >= 3:
-            tests.append(("zero_hopf", lambda x, q: det(jac(x, q))))
+            tests.append(("zero_hopf", *of_jac(det)))
         tests.append(("generalized_hopf", lambda x, q: lyapunov1(
-            lambda z: jnp.asarray(F(z, q), jnp.float64), x)))
+            lambda z: jnp.asarray(F(z, q), jnp.float64), x), None))
     return tests

@@ -129,6 +129,11 @@ def _tangent_null(fn, u):
     return v / np.linalg.norm(v)
 
 
+#: The detector that finds each kind of event on the branch where it is located.
+_LOCATE_DETECT = {"fold": ("fold",), "hopf": ("hopf",), "boundary": ("levels",),
+                  "level": ("levels",)}
+
+
 def locate_event(model, event, param, start, stop, params=None, settings=None, x0=None):
     """Find the first ``event`` on the branch in ``param`` from ``start`` to ``stop``.
 
@@ -151,7 +156,8 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     levels = list(model.levels)
     if kind == "level" and level.expr not in levels:
         levels.append(level)
-    prob = ContinuationProblem(model, param, levels)
+    # only the detector of the event sought: a smaller program to compile, the same branch
+    prob = ContinuationProblem(model, param, levels, detect=_LOCATE_DETECT[kind])
     b = continuation(prob, start, stop, params=params, x0=x0,
                      settings=settings or Settings(max_steps=512))
     want = {"fold": "fold", "hopf": "hopf", "boundary": "boundary", "level": "level"}[kind]
@@ -175,6 +181,8 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
         return EventSpec("level", level, param, True), x, val
     if kind in ("fold", "hopf"):
         return EventSpec(kind, None, param, regular), x, val
+    if not level.touch:  # a test function that only crosses (it says so)
+        return EventSpec("level", level, param, regular), x, val
     F = event_field(model, EventSpec("level", level, param, regular))
     Fu, gu = branch_functions(F, level, q, param)
 

@@ -13,13 +13,14 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..branch import Level
+from ..linalg import compound2
 from ..models import Model, ModelError
 from ._shooting import monodromy, monodromy_of_jacobian
 
 __all__ = ["bifurcation_level", "BIFURCATIONS"]
 
 
-def _monodromy_level(sm: Model, expr: str, of_m):
+def _monodromy_level(sm: Model, expr: str, of_m, codim2=()):
     """A level ``of_m(M)`` of the monodromy ``M``: from the shooting residual's Jacobian
     where the engine has it (each point, each refinement step), else integrated."""
     def g(u, p):
@@ -29,7 +30,7 @@ def _monodromy_level(sm: Model, expr: str, of_m):
         return of_m(monodromy_of_jacobian(sm, J))
 
     g.__name__ = expr
-    return Level(expr, g, touch=False, jac_fn=g_jac)
+    return Level(expr, g, touch=False, jac_fn=g_jac, codim2=tuple(codim2))
 
 
 def _pd_level(sm: Model):
@@ -40,22 +41,66 @@ def _pd_level(sm: Model):
 NS_EXPR = "mu_i mu_j = 1"
 
 
-def _ns_level(sm: Model):
+def _ns_level(sm: Model, smooth: bool = False):
     """The Neimark-Sacker test: the product of ``mu_i mu_j - 1`` over the pairs of
     nontrivial multipliers, zero where two of them have product 1 (a complex pair on the
     unit circle, or a real pair ``mu, 1/mu``: a neutral saddle cycle, told apart after
-    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1)."""
+    refinement). For three states it is ``det M - 1`` (the trivial multiplier is 1).
+
+    Beyond three states the product comes from the eigenvalues, whose derivatives do not
+    exist where two of them meet (the pair at a 1:1 or 1:2 resonance). A curve, whose
+    Newton steps differentiate its condition, takes ``smooth``: ``det(C - I)`` with ``C``
+    the second compound of ``M`` (:func:`jaxpursuit.linalg.compound2`), polynomial in
+    ``M``. It is the same product times ``prod (mu_j - 1)`` over the nontrivial
+    multipliers, a factor that vanishes only at a fold or branch point of cycles, so a
+    family keeps the product itself: there it would add sign changes at the folds."""
     n = sm.shooting["n"]
 
     def ns(M):
         if n == 3:
             return jnp.linalg.det(M) - 1.0
+        if smooth:
+            C = compound2(M)
+            return jnp.linalg.det(C - jnp.eye(C.shape[0]))
         mu = jnp.linalg.eigvals(M)
         keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
         i, j = jnp.triu_indices(n, 1)
         f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
         return jnp.real(jnp.prod(f))
-    return _monodromy_level(sm, NS_EXPR, ns)
+    return _monodromy_level(sm, NS_EXPR, ns, _resonance_levels(sm))
+
+
+#: The strong resonances along a curve of Neimark-Sacker points: the pair
+#: ``exp(+- i theta)`` at ``theta = 2 pi / k``, where ``2 cos theta`` is ``2`` (1:1),
+#: ``-2`` (1:2), ``-1`` (1:3) or ``0`` (1:4).
+RESONANCES = (("resonance_1:1", 2.0), ("resonance_1:2", -2.0), ("resonance_1:3", -1.0),
+              ("resonance_1:4", 0.0))
+
+
+def _pair_sum(n: int):
+    """``mu + conj(mu)`` of the Neimark-Sacker pair, a function of ``M``: ``tr M - 1`` for
+    three states (the trivial multiplier is 1); beyond, the sum of the two nontrivial
+    multipliers whose product is nearest 1."""
+    def s3(M):
+        return jnp.trace(M) - 1.0
+
+    def sn(M):
+        mu = jnp.linalg.eigvals(M)
+        keep = jnp.arange(n) != jnp.argmin(jnp.abs(mu - 1.0))
+        i, j = jnp.triu_indices(n, 1)
+        gap = jnp.where(keep[i] & keep[j], jnp.abs(mu[i] * mu[j] - 1.0), jnp.inf)
+        k = jnp.argmin(gap)
+        return jnp.real(mu[i[k]] + mu[j[k]])
+    return s3 if n == 3 else sn
+
+
+def _resonance_levels(sm: Model) -> tuple:
+    """The strong resonances 1:1 to 1:4 as levels: where the Neimark-Sacker pair's sum
+    ``2 cos theta`` reaches :data:`RESONANCES`' values (at 1:1 and 1:2 the pair turns
+    real, and the curve goes on as a curve of neutral saddle cycles)."""
+    pair = _pair_sum(sm.shooting["n"])
+    return tuple(_monodromy_level(sm, name, lambda M, v=v: pair(M) - v)
+                 for name, v in RESONANCES)
 
 
 PERIOD_EXPR = "period=max_period"
@@ -95,7 +140,10 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
         sm: a shooting model (:func:`jaxpursuit.cycles.shooting_model`).
         kind: ``"period_doubling"`` (``det(M + I)``) or ``"neimark_sacker"`` (the product
             of ``mu_i mu_j - 1`` over pairs of nontrivial multipliers; ``det M - 1`` for
-            three states), for three or more states.
+            three states, and beyond, smooth where multipliers meet, the determinant of
+            ``C - I`` with ``C`` the second compound of ``M``), for three or more states.
+            Along a curve of Neimark-Sacker points the strong resonances 1:1 to 1:4 are
+            reported as its events (``resonance_1:k``, the level's ``codim2``).
 
     Returns:
         a :class:`jaxpursuit.Level` named as the events of a family name it
@@ -113,4 +161,4 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
     if info["n"] < 3:
         raise ModelError(f"a planar cycle has one nontrivial multiplier, exp(int div f dt) > "
                          f"0: no {kind.replace('_', '-')} in {info['n']} states")
-    return _pd_level(sm) if kind == "period_doubling" else _ns_level(sm)
+    return _pd_level(sm) if kind == "period_doubling" else _ns_level(sm, smooth=True)

@@ -13,9 +13,15 @@ are known in closed form:
   angle). After one period the frame has turned by ``pi``, so the multipliers are
   ``-exp(alpha T)`` and ``-exp(-T)``: a period doubling where ``alpha = 0``, on the curve
   ``a = 1 / w``;
-- a turning pair ``(u, v)' = [[nu, -b], [b, nu]] (u, v)`` with ``nu = a - w^2``:
-  multipliers ``exp((nu +- i b) T)``, a Neimark-Sacker point where ``nu = 0``, on the curve
-  ``a = w^2``.
+- a half-twisted pair that turns into a real one: in the frame turning at half the orbit's
+  rate, ``(u, v)' = A (u, v)`` with ``A = [[nu, 1], [c, nu]]``, ``nu = a - w^2``,
+  ``c = k (w - 3/2)``. The multipliers ``-exp((nu +- sqrt(c)) T)`` are a complex pair on
+  the unit circle where ``nu = 0`` and ``c < 0``: a Neimark-Sacker point on the curve
+  ``a = w^2``, at the angle ``pi - sqrt(-c) T``. It reaches the strong resonances 1:4 and
+  1:3 where ``sqrt(-c) T`` is ``pi/2`` and ``pi/3`` (the roots of ``w^2 + 2.88 w - 4.32``
+  and ``w^2 + 6.48 w - 9.72`` for ``k = 0.18``), and 1:2 at ``w = 3/2``, where the pair
+  meets at ``-1`` (a Jordan block) and turns into the real pair ``-exp(+- sqrt(c) T)``
+  of a neutral saddle cycle.
 
 Cubic terms ``-(u^2 + v^2) (u, v)`` make both bifurcations nondegenerate; they do not
 change the linearization at ``u = v = 0``, where the cycle lies.
@@ -30,8 +36,6 @@ import pytest
 import jaxpursuit as jp
 from jaxpursuit import curves, cycles
 
-B = 0.3  # the turning rate of the Neimark-Sacker pair
-W0 = 1.5
 X0 = np.array([1.0, 0.0, 0.0, 0.0])
 
 
@@ -47,33 +51,43 @@ def _moebius(s, p):
     return jnp.stack([g * x - w * y, w * x + g * y, du, dv])
 
 
-def _turning(s, p):
+K, W_R2 = 0.18, 1.5  # the pair's c = K (w - W_R2)
+
+
+def _twisted(s, p):
     x, y, u, v = s[0], s[1], s[2], s[3]
     w = p["w"]
     g = 1.0 - x * x - y * y
     nu = p["a"] - w * w
+    c = K * (w - W_R2)
+    # A = nu I + (1 + c)/2 [[0, 1], [1, 0]] - (1 - c)/2 J, turned by half the orbit's angle
+    # (the symmetric part becomes [[-y, x], [x, y]] on the unit circle)
+    h, e = (1.0 - c) / 2, (1.0 + c) / 2
     q = u * u + v * v
-    return jnp.stack([g * x - w * y, w * x + g * y, nu * u - B * v - q * u,
-                      B * u + nu * v - q * v])
+    du = -w / 2 * v + nu * u + h * v + e * (-y * u + x * v) - q * u
+    dv = w / 2 * u + nu * v - h * u + e * (x * u + y * v) - q * v
+    return jnp.stack([g * x - w * y, w * x + g * y, du, dv])
 
 
-PARAMS = {"a": jp.Param(0.5), "w": jp.Param(W0)}
+PARAMS = {"a": jp.Param(0.5), "w": jp.Param(1.5)}
 MOEBIUS = jp.Model("moebius_pd_curve", _moebius, ("x", "y", "u", "v"), PARAMS,
                    guess=(0.0, 0.0, 0.0, 0.0))
-TURNING = jp.Model("turning_ns_curve", _turning, ("x", "y", "u", "v"), PARAMS,
+TWISTED = jp.Model("twisted_ns_curve", _twisted, ("x", "y", "u", "v"), PARAMS,
                    guess=(0.0, 0.0, 0.0, 0.0))
 
 
-def _shooting(model, a0):
+def _shooting(model, a0, w0):
     # rk8-compact: a curve differentiates the flow twice, where its compile dominates
-    return cycles.shooting_model(model, "a", X0, params={"a": a0, "w": W0}, steps=32,
+    return cycles.shooting_model(model, "a", X0, params={"a": a0, "w": w0}, steps=32,
                                  method="rk8-compact")
 
 
-def _curve(sm, kind, a0, a1):
+def _curve(sm, kind, a0, a1, w0):
+    """The curve of ``kind`` in (a, w) over w in [1, 2], from the event located on the
+    family in ``a`` from ``a0`` to ``a1`` at ``w = w0``."""
     return curves.event_curve(sm, cycles.bifurcation_level(sm, kind), ("a", "w"), start=a0,
-                              stop=a1, at={"a": a0, "w": W0},
-                              x0=[*X0, 2 * math.pi / W0], range=(1.0, 2.0), throw=True)
+                              stop=a1, at={"a": a0, "w": w0},
+                              x0=[*X0, 2 * math.pi / w0], range=(1.0, 2.0), throw=True)
 
 
 def _multipliers(sm, c, i):
@@ -87,8 +101,8 @@ def test_period_doubling_curve():
     """The period doublings of the Moebius pair over w in [1, 2]: a = 1/w to 1e-11, the
     period 2 pi / w to 1e-9, and a multiplier at -1 beside 1, exp(-4 pi / w) and
     -exp(-2 pi / w) along the curve."""
-    sm = _shooting(MOEBIUS, 0.3)
-    c = _curve(sm, "period_doubling", 0.3, 1.0)
+    sm = _shooting(MOEBIUS, 0.3, 1.5)
+    c = _curve(sm, "period_doubling", 0.3, 1.0, 1.5)
     assert c.status_names == ("reached_end", "reached_end")
     w, a = c.values["w"], c.values["a"]
     assert w.min() == pytest.approx(1.0, abs=1e-12) and w.max() == pytest.approx(2.0)
@@ -103,28 +117,39 @@ def test_period_doubling_curve():
 
 
 @pytest.mark.slow
-def test_neimark_sacker_curve():
-    """The Neimark-Sacker points of the turning pair over w in [1, 2]: a = w^2 to 1e-11,
-    the period 2 pi / w to 1e-9, and the pair exp(+- i b T) on the unit circle."""
-    sm = _shooting(TURNING, 2.0)
-    c = _curve(sm, "neimark_sacker", 2.0, 2.5)
+def test_neimark_sacker_curve_and_its_strong_resonances():
+    """The Neimark-Sacker points of the twisted pair over w in [1, 2]: a = w^2 to 1e-11, the
+    period 2 pi / w to 1e-9; the strong resonances 1:4, 1:3 and 1:2 at their closed-form
+    w to 1e-9; the pair -exp(+- sqrt(c) T) to 1e-8 (on the unit circle before 1:2, a real
+    pair with product 1 after it)."""
+    sm = _shooting(TWISTED, 1.3, 1.25)
+    c = _curve(sm, "neimark_sacker", 1.3, 2.0, 1.25)
     assert c.status_names == ("reached_end", "reached_end")
     w, a = c.values["w"], c.values["a"]
     assert w.min() == pytest.approx(1.0, abs=1e-12) and w.max() == pytest.approx(2.0)
     np.testing.assert_allclose(a, w ** 2, atol=1e-11)
     np.testing.assert_allclose(c.values["period"], 2 * np.pi / w, rtol=1e-9)
-    for i in (0, len(w) // 2, len(w) - 1):
+    want = {"resonance_1:4": (-2.88 + math.sqrt(2.88 ** 2 + 4 * 4.32)) / 2,
+            "resonance_1:3": (-6.48 + math.sqrt(6.48 ** 2 + 4 * 9.72)) / 2,
+            "resonance_1:2": W_R2}
+    assert sorted(e["kind"] for e in c.events) == sorted(want)
+    for e in c.events:
+        assert e["converged"] and e["w"] == pytest.approx(want[e["kind"]], abs=1e-9)
+        assert e["a"] == pytest.approx(e["w"] ** 2, abs=1e-9)
+    for i in (int(np.argmin(np.abs(w - x))) for x in (1.0, 1.2, 1.4, 1.7, 2.0)):
         T = 2 * np.pi / w[i]
         mu = _multipliers(sm, c, i)
-        pair = mu[np.abs(mu.imag) > 1e-3]
-        np.testing.assert_allclose(np.sort(np.angle(pair)), [-B * T, B * T], atol=1e-8)
-        np.testing.assert_allclose(np.abs(pair), 1.0, atol=1e-8)
+        pair = mu[np.argsort(np.abs(mu - 1.0))[1:]]                 # without the trivial 1
+        pair = pair[np.abs(pair - math.exp(-2 * T)) > 1e-6]          # and the radial one
+        root = np.sqrt(complex(K * (w[i] - W_R2))) * T
+        np.testing.assert_allclose(np.sort_complex(pair),
+                                   np.sort_complex(-np.exp([root, -root])), atol=1e-8)
 
 
 def test_bifurcation_level_refusals():
     """A bifurcation level is refused, before any work, for an unknown kind, a model that is
     not a shooting model and a planar cycle; its name is the one a family's events carry."""
-    sm = cycles.shooting_model(MOEBIUS, "a", X0, params={"a": 0.5, "w": W0}, steps=8)
+    sm = cycles.shooting_model(MOEBIUS, "a", X0, params={"a": 0.5, "w": 1.5}, steps=8)
     assert cycles.bifurcation_level(sm, "period_doubling").expr == "det(M+I)"
     with pytest.raises(jp.ModelError, match="must be one of period_doubling, neimark_sacker"):
         cycles.bifurcation_level(sm, "fold")
