@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxpursuit import classify
-from jaxpursuit.linalg import discriminant, eigvals, hopf_test, solve_det
+from jaxpursuit.linalg import compound2, discriminant, eigvals, hopf_test, solve_det
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
@@ -83,3 +83,18 @@ def test_test_functions_and_classifier():
     assert np.isclose(float(hopf_test(J3, lam)), -10.0)
     nu, ty = classify(jnp.array([jnp.nan + 0j, 1.0 + 0j]))
     assert int(nu) == -1 and int(ty) == 8
+
+
+def test_compound2_eigenvalues_are_the_pair_products():
+    """The second compound matrix of a random 4 x 4 and 5 x 5 matrix: its eigenvalues are
+    the products mu_i mu_j (i < j) of the matrix's, and its determinant is det(M)^(n-1)
+    (Sylvester-Franke)."""
+    rng = np.random.default_rng(3)
+    for n in (4, 5):
+        M = rng.normal(size=(n, n))
+        C = np.asarray(compound2(jnp.asarray(M)))
+        mu = np.linalg.eigvals(M)
+        i, j = np.triu_indices(n, 1)
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(C)),
+                                   np.sort_complex(mu[i] * mu[j]), atol=1e-12)
+        assert np.linalg.det(C) == pytest.approx(np.linalg.det(M) ** (n - 1), rel=1e-12)
