@@ -54,7 +54,7 @@ def test_cycles_switch_at_a_branch_point_of_cycles(tmp_path, capsys):
     rc = main(["cycles", "--model", f"{path}:MODEL", "--param", "lam", "--from", "-0.3",
                "--to", "0.3", "--orbit", "x=1", "--orbit", "y=0", "--orbit", "z=0",
                "--ds", "0.05", "--ds-max", "0.1", "--switch", "1", "--out", str(out),
-               "--events", str(ev)])
+               "--events", str(ev), "--method", "rk8-compact"])  # the smaller program
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "branch point of cycles: lam=" in text
@@ -104,7 +104,8 @@ def test_cycle_sweep_from_hopf_points(tmp_path, capsys):
     path.write_text(HOPF)
     out = tmp_path / "s.nc"
     rc = main(["cycle-sweep", "--model", f"{path}:MODEL", "--param", "mu", "--from", "-0.5",
-               "--to", "0.5", "--grid", "w=1:3:5", "--at", "0.25", "--out", str(out)])
+               "--to", "0.5", "--grid", "w=1:3:5", "--at", "0.25", "--out", str(out),
+               "--method", "rk8-compact"])  # the same steps, in the smaller program
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "5 grid points: 5 reached_end" in text

@@ -31,8 +31,9 @@ MODEL = jp.Model("hopf_pitchfork", _field, ("x", "y", "z"),
                  {"lam": jp.Param(-0.3), "w": jp.Param(1.0)}, guess=(0.0, 0.0, 0.0))
 ST = jp.Settings(ds=0.05, ds_max=0.1, max_steps=48)
 W = 1.0
-#: the cycle-bifurcation tests this file does not check are off (less to compile)
-OFF = {"period_doubling": False, "neimark_sacker": False}
+#: the cycle-bifurcation tests this file does not check are off, and the flow is rk8's
+#: steps in the smaller program (less to compile)
+OFF = {"period_doubling": False, "neimark_sacker": False, "method": "rk8-compact"}
 
 
 @pytest.fixture(scope="module")

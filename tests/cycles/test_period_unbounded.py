@@ -39,6 +39,7 @@ def test_period_grows_to_max_period(capsys):
     T = lambda mu: 2 * math.pi / math.sqrt(mu * mu - 1)  # noqa: E731
     g = cycles.CycleGuess("mu", 2.0, np.array([0.0, 1.0]), T(2.0))
     cb = cycles.continue_cycles(MODEL, "mu", g, 0.5, steps=400, max_period=40.0,
+                                method="rk8-compact",  # rk8's steps in the smaller program
                                 settings=jp.Settings(ds=0.02, ds_max=1.0, max_steps=200))
     assert cb.status == "period_unbounded"
     np.testing.assert_allclose(cb.period, [T(m) for m in cb.param], rtol=1e-8)
@@ -79,7 +80,7 @@ def test_homoclinic_end(capsys):
     assert h["param"] == pytest.approx(1.0, abs=1e-10)
     g = cycles.from_hopf(HOMOCLINIC, "mu", h)
     cb = cycles.continue_cycles(HOMOCLINIC, "mu", g, 0.5, steps=200, segments=4,
-                                max_period=20.0,
+                                max_period=20.0, method="rk8-compact",
                                 settings=jp.Settings(ds=0.01, ds_max=0.1, max_steps=400))
     assert cb.status == "period_unbounded"
     assert cb.period[-1] == pytest.approx(20.0, rel=1e-10)

@@ -40,7 +40,7 @@ def test_rotation_from_orbit_and_continued():
     assert g.winding == {"theta": 1}
     assert -math.pi < g.x[0] <= math.pi  # the start point is wrapped
     assert g.period == pytest.approx(2 * math.pi / math.sqrt(3.0), abs=1e-6)
-    cb = cycles.continue_cycles(ROT, "w", g, 1.5, segments=2,
+    cb = cycles.continue_cycles(ROT, "w", g, 1.5, segments=2, method="rk8-compact",
                                 settings=jp.Settings(ds=0.05, ds_max=0.1, max_steps=40))
     assert cb.status == "reached_end"
     T = 2 * np.pi / np.sqrt(cb.param ** 2 - 1)
@@ -79,7 +79,7 @@ def test_pronav_slow_pursuer_circles_on_a_neutral_cycle():
     g = cycles.from_orbit("pronav", "k", 0.5, {"r": 1.0, "phi": 0.0, "eps": 0.0},
                           params={"N": 2.0}, span=50.0)
     assert g.winding == {"eps": 1}
-    cb = cycles.continue_cycles("pronav", "k", g, 0.6,
+    cb = cycles.continue_cycles("pronav", "k", g, 0.6, method="rk8-compact",  # smaller program
                                 settings=jp.Settings(ds=0.02, ds_max=0.05, max_steps=12))
     assert cb.status == "reached_end" and cb.param[-1] == pytest.approx(0.6, abs=1e-12)
     np.testing.assert_allclose(cb.period, 2 * np.pi, rtol=1e-10)

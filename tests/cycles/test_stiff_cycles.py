@@ -46,7 +46,8 @@ def test_stiff_hopf_cycles_with_the_implicit_flow():
     assert np.all(mult[:, 0] < 1e-10) and np.all(cb.trivial_error < 1e-8)
     assert cb.stable.all()
     # the explicit flow with the same steps is unstable there: the family cannot start
-    rk8 = cycles.continue_cycles(MODEL, "mu", g, 0.3, steps=400, method="rk8",
+    # (rk8-compact: the same steps as rk8, in the smaller program)
+    rk8 = cycles.continue_cycles(MODEL, "mu", g, 0.3, steps=400, method="rk8-compact",
                                  period_doubling=False, neimark_sacker=False)
     assert rk8.branch.message.startswith("nonfinite") and len(rk8.param) == 0
 
