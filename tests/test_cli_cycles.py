@@ -44,6 +44,13 @@ def vdp(tmp_path):
     (["--transient", "-1"], "--transient"),
     (["--max-period", "nan"], "--max-period"),
     (["--out", "c.txt"], ".csv"),
+    (["--curve", "fold"], "--curve needs --curve-range"),
+    (["--curve-out", "c.csv"], "go with --curve KIND"),
+    (["--curve", "fold", "--curve-range", "mu=0:1", "--curve-out", "c.csv"],
+     "a second parameter"),
+    (["--curve", "fold", "--curve-range", "q=0:1", "--curve-out", "c.csv"], "'q'"),
+    (["--curve", "fold", "--curve-range", "mu", "--curve-out", "c.csv"], "NAME=LO:HI"),
+    (["--curve", "fold", "--curve-range", "mu=0:1", "--curve-out", "c.txt"], ".csv"),
 ])
 def test_cycles_argument_errors(vdp, capsys, extra, msg):
     rc = main(["cycles", "--model", vdp, "--param", "mu", "--from", "-0.5", "--to", "1"]

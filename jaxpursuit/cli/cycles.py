@@ -1,7 +1,8 @@
 """The ``cycles`` command: a family of periodic orbits in one parameter, from a Hopf point
 of the equilibrium branch or from a simulated orbit, with Floquet multipliers, folds of
 cycles, period doublings and branch points of cycles (optionally switching onto the
-doubled cycles, or onto the other family at a branch point)."""
+doubled cycles, or onto the other family at a branch point, and continuing a fold, period
+doubling or Neimark-Sacker point in a second parameter)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,13 @@ import argparse
 import math
 
 from ._common import (
+    FIGURE_EXTS,
     ParseError,
     add_model_option,
     add_parameter_options,
+    check_output,
     parse_pairs,
+    parse_range,
     say,
     write_csv,
     write_json,
@@ -123,6 +127,53 @@ def _check_args(args) -> None:
     if args.max_period is not None and not (math.isfinite(args.max_period)
                                             and args.max_period > 0):
         raise ParseError(f"--max-period must be a finite period > 0, got {args.max_period}")
+    if args.curve is None:
+        if args.curve_range or args.curve_out or args.curve_plot:
+            raise ParseError("--curve-range, --curve-out and --curve-plot go with --curve KIND")
+    elif not (args.curve_range and args.curve_out):
+        raise ParseError("--curve needs --curve-range P2=LO:HI (the second parameter and its "
+                         "range) and --curve-out FILE.csv")
+    check_output(args.curve_out, "--curve-out", (".csv",))
+    check_output(args.curve_plot, "--curve-plot", FIGURE_EXTS)
+
+
+def _curve_range(args, model):
+    """``--curve-range P2=LO:HI`` as ``(P2, (LO, HI))``, checked against the model."""
+    text = args.curve_range
+    name = text.split("=", 1)[0].strip() if "=" in text else ""
+    if name:
+        model.check_name(name)
+        if name == args.param:
+            raise ParseError(f"--curve-range is for a second parameter, not the family's "
+                             f"{args.param!r}")
+    return name, parse_range(text, model, name or "P2", "--curve-range")
+
+
+def _curve(args, model, family, p2, rng) -> None:
+    """``--curve KIND``: the family's first event of that kind continued in
+    ``(--param, P2)``, written to ``--curve-out`` (and ``--curve-plot``)."""
+    from ..cycles import event_curve
+
+    evs = {"fold": family.folds, "period_doubling": family.period_doublings,
+           "neimark_sacker": family.neimark_sackers}[args.curve]
+    if not evs:
+        raise ParseError(f"the family has no {args.curve.replace('_', ' ')} to continue: "
+                         "widen --from/--to, or choose another --curve")
+    e = evs[0]
+    say(f"continuing the {args.curve.replace('_', ' ')} at {args.param} = {e['param']:.10g} "
+        f"in ({args.param}, {p2}) over {p2} in [{rng[0]:g}, {rng[1]:g}] (compiling the curve, "
+        "which differentiates the flow twice)")
+    c = event_curve(family, e, p2, rng, method=args.method)
+    print(c.summary())
+    c.to_csv(args.curve_out)
+    wrote = [args.curve_out]
+    if args.curve_plot:
+        from ..plot.curves import curve_plot
+
+        curve_plot([c], args.curve_plot,
+                   units={k: model.params[k].unit for k in (args.param, p2)})
+        wrote.append(args.curve_plot)
+    print("wrote " + ", ".join(wrote))
 
 
 def _first_cycle(args, model, sets, eq, orbit, lo, hi):
@@ -190,6 +241,7 @@ def cmd_cycles(args) -> int:
     sets = branch_sets(args, model)
     model.parameters({**sets, args.param: args.start})
     orbit = parse_orbit(args, model)
+    curve = _curve_range(args, model) if args.curve else None
     state = args.state or model.states[0]
     if state not in model.states:
         raise ParseError(f"--state {state!r} is not a state of {model.name} "
@@ -241,7 +293,11 @@ def cmd_cycles(args) -> int:
             names.append(f"switched cycles, {side}")
             _summary(families[-1], args.param, names[-1])
     _write(args, model, eq, families, state, names)
-    return 0 if len(families[0].param) else 2
+    if not len(families[0].param):
+        return 2
+    if curve is not None:
+        _curve(args, model, families[0], *curve)
+    return 0
 
 
 def register(sub) -> None:
@@ -261,6 +317,9 @@ def register(sub) -> None:
         "--out cycles.csv --plot cycles.png\n"
         "  jaxpursuit cycles --model FILE.py:roessler --param c --from 2.5 --to 3.2 "
         "--orbit x=1 --orbit y=1 --orbit z=0 --transient 200 --doubling\n"
+        "  jaxpursuit cycles --model FILE.py:roessler --param c --from 2.5 --to 3.2 "
+        "--orbit x=1 --orbit y=1 --orbit z=0 --transient 200 --curve period_doubling "
+        "--curve-range a=0.1:0.3 --curve-out pd.csv --method rk8-compact\n"
         "Exit status 2 when no cycle converges.",
     )
     add_model_option(c)
@@ -280,6 +339,15 @@ def register(sub) -> None:
     c.add_argument("--max-period", type=float, default=None,
                    help="end the family where its period reaches this (the approach to a "
                    "homoclinic orbit)")
+    c.add_argument("--curve", choices=("fold", "period_doubling", "neimark_sacker"),
+                   default=None, help="continue the family's first event of this kind in "
+                   "two parameters (--param and the one of --curve-range); --method "
+                   "rk8-compact compiles the curve faster")
+    c.add_argument("--curve-range", default=None, metavar="P2=LO:HI",
+                   help="with --curve: the second parameter and its range")
+    c.add_argument("--curve-out", default=None, help="with --curve: the curve's CSV")
+    c.add_argument("--curve-plot", default=None,
+                   help="with --curve: the curve in the parameter plane (.png, .pdf, .svg)")
     c.add_argument("--state", help="the state of the diagram (default: the first)")
     c.add_argument("--ds", type=float, default=0.01, help="initial step (0.01)")
     c.add_argument("--ds-max", type=float, default=None,

@@ -226,11 +226,14 @@ def codim2_tests(model, spec: EventSpec):
     ``jac_test``, where given, is the same test from the Jacobian ``J = F_x`` of the
     event's field at the point, which the engine has there (a block of the curve's own
     Jacobian), so the field is not differentiated again. A level event's tests are its
-    :attr:`~jaxpursuit.branch.Level.codim2`."""
+    :attr:`~jaxpursuit.branch.Level.codim2`; a model that declares its own for the event's
+    kind (:class:`~jaxpursuit.models.Model` ``codim2``) has those instead."""
     F = field(model, spec)
     n = model.n
     if spec.kind in ("level", "touch"):
         return [(lev.expr, lev.fn, lev.jac_fn) for lev in spec.level.codim2]
+    if spec.kind in model.codim2:  # the model's own (e.g. a shooting residual's)
+        return [(lev.expr, lev.fn, lev.jac_fn) for lev in model.codim2[spec.kind]]
 
     def jac(x, q):
         return jax.jacfwd(lambda z: jnp.asarray(F(z, q), jnp.float64))(x)

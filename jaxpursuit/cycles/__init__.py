@@ -13,11 +13,13 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 - :func:`monodromy`, :func:`floquet`: the monodromy matrix and its eigenvalues.
 - :func:`bifurcation_level`: the test function of a period doubling or a Neimark-Sacker
   point as a level, which :func:`jaxpursuit.curves.event_curve` continues in two
-  parameters.
+  parameters; :func:`event_curve`: a family's fold of cycles, period doubling or
+  Neimark-Sacker point continued in a second parameter that way.
 - :func:`flow`: the differentiable fixed-step RK flow used throughout (explicit 8th order,
   or the implicit Kvaerno5 for stiff cycles; :data:`METHODS`).
 """
 
+from ._curves import CURVE_EVENTS, event_curve
 from ._family import continue_cycles, describe
 from ._flow import METHODS, flow
 from ._levels import BIFURCATIONS, bifurcation_level
@@ -28,4 +30,4 @@ from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
            "floquet", "flow", "METHODS", "bifurcation_level", "BIFURCATIONS", "CycleGuess",
-           "CycleBranch", "CycleStatus", "sweep_cycles"]
+           "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve", "CURVE_EVENTS"]

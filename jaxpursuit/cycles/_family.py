@@ -260,7 +260,7 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
         mu = floquet(sm, np.asarray(list(e["state"].values())), p_e)
         pair = mu[(np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1.0) < 1e-6)]
         if pair.size:  # else a neutral saddle cycle (a real pair mu, 1/mu)
-            nss.append({**e, "kind": "neimark_sacker",
+            nss.append({**e, "kind": "neimark_sacker", "cycle": setup,
                         "angle": float(np.abs(np.angle(pair[0]))),
                         "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
     end = None
@@ -268,7 +268,8 @@ def _assemble(sm, b, params, P, U, status, ev, T, lo, hi, M, x_ref, v_ref) -> Cy
         end = classify_end(base, U[-1, :n], float(T[-1]), {**params, name: float(P[-1])},
                            int(shoot["steps"]) * int(shoot["segments"]), shoot["method"])
     return CycleBranch(b, sm, P, U[:, :n], T, lo, hi, mult, err, stable,
-                       [e for e in ev if e["kind"] == "fold"], pds, nss, status, bps, neutral,
+                       [{**e, "cycle": setup} for e in ev if e["kind"] == "fold"], pds, nss,
+                       status, bps, neutral,
                        end)
 
 

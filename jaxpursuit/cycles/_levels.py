@@ -17,7 +17,7 @@ from ..linalg import compound2
 from ..models import Model, ModelError
 from ._shooting import monodromy, monodromy_of_jacobian
 
-__all__ = ["bifurcation_level", "BIFURCATIONS"]
+__all__ = ["bifurcation_level", "fold_tests", "BIFURCATIONS"]
 
 
 def _monodromy_level(sm: Model, expr: str, of_m, codim2=()):
@@ -101,6 +101,17 @@ def _resonance_levels(sm: Model) -> tuple:
     pair = _pair_sum(sm.shooting["n"])
     return tuple(_monodromy_level(sm, name, lambda M, v=v: pair(M) - v)
                  for name, v in RESONANCES)
+
+
+def fold_tests(sm: Model) -> tuple:
+    """Along a curve of folds of cycles: ``fold_flip``, where another multiplier reaches
+    ``-1`` (``det(M + I)``; the fold meets a period doubling), for three or more states (in
+    the plane the nontrivial multiplier is the fold's ``+1``). The curve's cusp, where its
+    projection onto the parameter plane stops, is its own turning point."""
+    n = sm.shooting["n"]
+    if n < 3:
+        return ()
+    return (_monodromy_level(sm, "fold_flip", lambda M: jnp.linalg.det(M + jnp.eye(n))),)
 
 
 PERIOD_EXPR = "period=max_period"

@@ -52,8 +52,10 @@ class CycleBranch:
     there, at a homoclinic orbit or a saddle-node on the cycle), ``period_doublings`` (the level
     ``det(M + I) = 0``) and ``branch_points`` (branch points of cycles: a second
     multiplier crosses ``+1`` where another family crosses this one, e.g. a pitchfork
-    that breaks a symmetry of the cycle), as event dicts; a period doubling or branch
-    point is also a start of :func:`continue_cycles` (branch switching).
+    that breaks a symmetry of the cycle), as event dicts, each with the ``cycle`` setup
+    of its family (section, steps, segments, method, parameters); a period doubling or
+    branch point is also a start of :func:`continue_cycles` (branch switching), and any of
+    them a start of :func:`jaxpursuit.cycles.event_curve` (the event in two parameters).
     ``unbounded_end``: where the status is ``period_unbounded``, what the family ends at,
     told from its last cycle (:mod:`jaxpursuit.cycles._end`): ``kind`` ``"homoclinic"``
     (a saddle equilibrium on the orbit, with its ``equilibrium`` and ``eigenvalues``) or

@@ -146,7 +146,17 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
     sm.shooting = {"n": n, "segments": segments, "steps": seg_steps, "x_ref": x_ref,
                    "v_ref": v_ref, "method": method, "section": (xs_names, vs_names),
                    "winding": winding}
+    sm.codim2 = _curve_tests(sm)
     return sm
+
+
+def _curve_tests(sm: Model) -> dict:
+    """The codimension-two tests along curves of the shooting residual's folds (folds of
+    cycles: :func:`jaxpursuit.cycles._levels.fold_tests`), and none along curves of its
+    Hopf points, which are not cycle bifurcations."""
+    from ._levels import fold_tests
+
+    return {"fold": fold_tests(sm), "hopf": ()}
 
 
 def _section_names(model: Model):

@@ -210,6 +210,12 @@ class Model:
             points by the constraint that binds at engagement.
         parameter_sets: named sets of parameter values (``{"textbook": {"CD0": ...}}``),
             applied with :meth:`parameters` ``(set_name=...)``.
+        codim2: event kind (``"fold"``, ``"hopf"``) -> the levels
+            (:class:`jaxpursuit.Level`) watched along a two-parameter curve of that event,
+            in place of the built-in tests, which are those of an equilibrium of a vector
+            field (Bogdanov-Takens, zero-Hopf, generalized Hopf). A model whose zeros are
+            not such equilibria names its own: a shooting residual's fold is a fold of
+            cycles (:func:`jaxpursuit.cycles.shooting_model`).
         check: trace the functions once here (shapes only, no computation), so that one
             of the wrong shape is a :class:`ModelError` at construction. The built-in
             models, whose shapes the tests check, skip it (it costs tens of
@@ -241,6 +247,7 @@ class Model:
         periodic: Mapping[str, float] | None = None,
         constraints: Mapping[str, Callable] | None = None,
         parameter_sets: Mapping[str, Mapping[str, float]] | None = None,
+        codim2: Mapping[str, tuple] | None = None,
         check: bool = True,
     ):
         if not states:
@@ -275,6 +282,7 @@ class Model:
         self.periodic = dict(periodic or {})
         self.constraints = {c: _traced_once(fn) for c, fn in (constraints or {}).items()}
         self.parameter_sets = {k: dict(v) for k, v in (parameter_sets or {}).items()}
+        self.codim2 = {k: tuple(v) for k, v in (codim2 or {}).items()}
         for sname, vals in self.parameter_sets.items():
             for k in vals:
                 if k not in self.params:

@@ -1,42 +1,73 @@
-"""A fold of cycles continued in two parameters: the shooting model is a model like any
-other, so :func:`jaxpursuit.curves.event_curve` follows the fold of its branch (a fold of
-cycles) as a curve. On ``z' = (mu + i w) z + b |z|^2 z - |z|^4 z`` the cycles are
-``|z|^2 = (b +- sqrt(b^2 + 4 mu)) / 2``, which meet in a fold at ``mu = -b^2/4``."""
+"""A fold of cycles continued in two parameters, from the command line: ``jaxpursuit cycles
+--curve fold`` continues the family from an orbit to its fold of cycles and follows that
+fold in a second parameter (:func:`jaxpursuit.cycles.event_curve`, on the family's own
+shooting problem, through :func:`jaxpursuit.curves.event_curve`).
 
-import jax.numpy as jnp
+On ``z' = (mu + i w) z + b |z|^2 z - |z|^4 z`` the cycles are
+``|z|^2 = (b +- sqrt(b^2 + 4 mu)) / 2``, which meet in a fold at ``mu = -b^2/4``, period
+``2 pi / w``. Beside it a half-twisted pair ``(u, v)``, turning at half the orbit's angle
+(the Moebius pair of ``test_pd_ns_curves.py``, its frame read off ``z / |z|``), has the
+multipliers ``-exp((b - 5/2) T)`` and ``-exp(-T)``: the fold meets a period doubling, a
+fold-flip point, at ``b = 5/2``, ``mu = -25/16``.
+"""
+
+import csv
+
 import numpy as np
 import pytest
 
-import jaxpursuit as jp
-from jaxpursuit import curves, cycles
+from jaxpursuit.cli import main
 
 pytestmark = pytest.mark.slow
 
+QUINTIC = '''
+import jax.numpy as jnp
+import jaxpursuit as jp
 
-def _f(x, p):
-    r2 = x[0] ** 2 + x[1] ** 2
+def f(s, p):
+    x, y, u, v = s[0], s[1], s[2], s[3]
+    r2 = x * x + y * y
     c = p["mu"] + p["b"] * r2 - r2 * r2
-    return jnp.stack([c * x[0] - p["w"] * x[1], p["w"] * x[0] + c * x[1]])
+    w, alpha = p["w"], p["b"] - 2.5
+    cx, cy = x / jnp.sqrt(r2), y / jnp.sqrt(r2)  # the orbit's angle, for the half turn
+    h, d, q = (alpha - 1.0) / 2, (alpha + 1.0) / 2, u * u + v * v
+    return jnp.stack([c * x - w * y, w * x + c * y,
+                      -w / 2 * v + h * u + d * (cx * u + cy * v) - q * u,
+                      w / 2 * u + h * v + d * (cy * u - cx * v) - q * v])
+
+MODEL = jp.Model("quintic_fold_flip", f, ("x", "y", "u", "v"),
+                 {"mu": jp.Param(0.0), "w": jp.Param(2.0), "b": jp.Param(2.0)},
+                 guess=(1.0, 0.0, 0.0, 0.0))
+'''
 
 
-MODEL = jp.Model("hopf_nf5_fold_curve", _f, ("x", "y"),
-                 {"mu": jp.Param(0.0), "w": jp.Param(2.0), "b": jp.Param(2.0)})
-
-
-def test_fold_of_cycles_as_a_curve():
-    """The fold of cycles in (mu, b) over b in [1, 3]: mu = -b^2/4 to 1e-12, both halves
-    reaching the ends of the range; the period along it is 2 pi / w."""
-    b0, w = 2.0, 2.0
-    mu0 = -b0 ** 2 / 8  # the inner cycle of the family, below the fold in |mu|
-    x0 = np.array([np.sqrt((b0 - np.sqrt(b0 ** 2 + 4 * mu0)) / 2), 0.0])
-    # rk8-compact: the curve differentiates the flow twice, where its compile dominates
-    sm = cycles.shooting_model(MODEL, "mu", x0, params={"mu": mu0, "w": w, "b": b0},
-                               steps=24, method="rk8-compact")
-    c = curves.event_curve(sm, "fold", ("mu", "b"), start=mu0, stop=-2.0,
-                           at={"b": b0, "w": w}, x0=list(x0) + [2 * np.pi / w],
-                           range=(1.0, 3.0), throw=True)
-    assert c.status_names == ("reached_end", "reached_end")
-    b, mu = c.values["b"], c.values["mu"]
+def test_fold_of_cycles_as_a_curve_from_the_command_line(tmp_path, capsys):
+    """From the stable outer cycle at mu = -1/2 (b = 2) the family reaches its fold at
+    mu = -1 = -b^2/4; the fold continued over b in [1, 3] is mu = -b^2/4 to 1e-11, both
+    halves reaching the ends of the range, with the period 2 pi / w, and its one
+    codimension-two point is the fold-flip at b = 5/2 (to 1e-9)."""
+    path = tmp_path / "quintic.py"
+    path.write_text(QUINTIC)
+    out, png = tmp_path / "fold.csv", tmp_path / "fold.png"
+    r = float(np.sqrt((2.0 + np.sqrt(2.0)) / 2))  # the outer cycle at mu = -1/2, b = 2
+    rc = main(["cycles", "--model", f"{path}:MODEL", "--param", "mu", "--from", "-0.5",
+               "--to", "-2", "--orbit", f"x={r!r}", "--orbit", "y=0", "--orbit", "u=0",
+               "--orbit", "v=0", "--steps", "32",
+               "--curve", "fold", "--curve-range", "b=1:3", "--curve-out", str(out),
+               "--curve-plot", str(png),
+               "--method", "rk8-compact"])  # a curve differentiates the flow twice
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "fold of cycles: mu=-1  " in text or "fold of cycles: mu=-0.99999999" in text, text
+    assert "fold in (mu, b)" in text and text.count("reached_end") >= 3
+    (line,) = [ln for ln in text.splitlines() if ln.strip().startswith("fold_flip")]
+    b_ff = float(line.split("b=")[1].split()[0])
+    assert b_ff == pytest.approx(2.5, abs=1e-9) and "not converged" not in line
+    assert "zero_hopf" not in text and "bogdanov" not in text
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    b, mu = (np.array([float(row[k]) for row in rows]) for k in ("b", "mu"))
     assert b.min() == pytest.approx(1.0, abs=1e-12) and b.max() == pytest.approx(3.0)
-    np.testing.assert_allclose(mu, -b ** 2 / 4, atol=1e-12)
-    np.testing.assert_allclose(c.values["period"], 2 * np.pi / w, rtol=1e-10)
+    np.testing.assert_allclose(mu, -b ** 2 / 4, atol=1e-11)
+    np.testing.assert_allclose([float(row["period"]) for row in rows], np.pi, rtol=1e-9)
+    assert png.stat().st_size > 10_000

@@ -97,12 +97,18 @@ def _multipliers(sm, c, i):
 
 
 @pytest.mark.slow
-def test_period_doubling_curve():
-    """The period doublings of the Moebius pair over w in [1, 2]: a = 1/w to 1e-11, the
-    period 2 pi / w to 1e-9, and a multiplier at -1 beside 1, exp(-4 pi / w) and
-    -exp(-2 pi / w) along the curve."""
-    sm = _shooting(MOEBIUS, 0.3, 1.5)
-    c = _curve(sm, "period_doubling", 0.3, 1.0, 1.5)
+def test_period_doubling_curve_from_a_family():
+    """The family in a at w = 3/2 doubles at a = 1/w = 2/3; that period doubling
+    continued over w in [1, 2] (cycles.event_curve, on the family's shooting problem) is
+    a = 1/w to 1e-11, with the period 2 pi / w to 1e-9 and a multiplier at -1 beside 1,
+    exp(-4 pi / w) and -exp(-2 pi / w) along the curve."""
+    g = cycles.CycleGuess("a", 0.3, X0, 2 * math.pi / 1.5, {"w": 1.5})
+    cb = cycles.continue_cycles(MOEBIUS, "a", g, 1.0, steps=32, method="rk8-compact",
+                                neimark_sacker=False)
+    (pd,) = cb.period_doublings
+    assert pd["converged"] and pd["param"] == pytest.approx(2 / 3, abs=1e-10)
+    c = cycles.event_curve(cb, pd, "w", (1.0, 2.0), throw=True)
+    sm = _shooting(MOEBIUS, 0.3, 1.5)  # the family's section: through X0, normal to the flow
     assert c.status_names == ("reached_end", "reached_end")
     w, a = c.values["w"], c.values["a"]
     assert w.min() == pytest.approx(1.0, abs=1e-12) and w.max() == pytest.approx(2.0)

@@ -34,7 +34,7 @@ MODEL = jp.Model("torus_ns", _f, ("x", "y", "u", "v"), {"nu": jp.Param(-0.2)},
 def test_neimark_sacker_closed_form():
     T = 2 * math.pi / W
     g = cycles.CycleGuess("nu", -0.2, np.array([1.0, 0.0, 0.0, 0.0]), T)
-    cb = cycles.continue_cycles(MODEL, "nu", g, 0.2, steps=200,
+    cb = cycles.continue_cycles(MODEL, "nu", g, 0.2, steps=200, method="rk8-compact",
                                 settings=jp.Settings(ds=0.02, ds_max=0.05, max_steps=64))
     assert cb.param[-1] == pytest.approx(0.2, abs=1e-12)
     np.testing.assert_allclose(cb.period, T, atol=1e-10)
