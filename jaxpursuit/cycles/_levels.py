@@ -34,8 +34,30 @@ def _monodromy_level(sm: Model, expr: str, of_m, codim2=()):
 
 
 def _pd_level(sm: Model):
+    """The period-doubling test ``det(M + I)``; along a curve of period doublings, the
+    fold-flip (:func:`_fold_flip_of_flip`)."""
     n = sm.shooting["n"]
-    return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)))
+    return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)),
+                            (_fold_flip_of_flip(sm),))
+
+
+def _principal_minor_sum(A):
+    """The sum of the principal minors of order ``n - 1`` of ``A`` (the trace of its
+    adjugate, ``e_{n-1}`` of its eigenvalues), by determinants: defined where ``A`` is
+    singular, as ``I - M`` of a cycle always is."""
+    n = A.shape[0]
+    rest = [jnp.asarray([j for j in range(n) if j != i]) for i in range(n)]
+    return sum(jnp.linalg.det(A[k[:, None], k[None, :]]) for k in rest)
+
+
+def _fold_flip_of_flip(sm: Model):
+    """Along a curve of period doublings, the fold-flip: another multiplier reaches
+    ``+1``. With ``p(l) = det(l I - M) = (l - 1)(l + 1) q(l)`` there (the trivial
+    multiplier and the flip's), ``p'(1) = 2 q(1)``, zero exactly where a multiplier other
+    than the trivial one is 1; ``p'(1)`` is the sum of the principal minors of
+    ``I - M`` of order ``n - 1``, polynomial in ``M``."""
+    n = sm.shooting["n"]
+    return _monodromy_level(sm, "fold_flip", lambda M: _principal_minor_sum(jnp.eye(n) - M))
 
 
 NS_EXPR = "mu_i mu_j = 1"
@@ -153,8 +175,9 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
             of ``mu_i mu_j - 1`` over pairs of nontrivial multipliers; ``det M - 1`` for
             three states, and beyond, smooth where multipliers meet, the determinant of
             ``C - I`` with ``C`` the second compound of ``M``), for three or more states.
-            Along a curve of Neimark-Sacker points the strong resonances 1:1 to 1:4 are
-            reported as its events (``resonance_1:k``, the level's ``codim2``).
+            Along a curve of period doublings the fold-flip (``fold_flip``) and along a
+            curve of Neimark-Sacker points the strong resonances 1:1 to 1:4
+            (``resonance_1:k``) are reported as its events (the level's ``codim2``).
 
     Returns:
         a :class:`jaxpursuit.Level` named as the events of a family name it

@@ -1,17 +1,12 @@
 """A fold of cycles continued in two parameters, from the command line: ``jaxpursuit cycles
 --curve fold`` continues the family from an orbit to its fold of cycles and follows that
 fold in a second parameter (:func:`jaxpursuit.cycles.event_curve`, on the family's own
-shooting problem, through :func:`jaxpursuit.curves.event_curve`).
-
-On ``z' = (mu + i w) z + b |z|^2 z - |z|^4 z`` the cycles are
-``|z|^2 = (b +- sqrt(b^2 + 4 mu)) / 2``, which meet in a fold at ``mu = -b^2/4``, period
-``2 pi / w``. Beside it a half-twisted pair ``(u, v)``, turning at half the orbit's angle
-(the Moebius pair of ``test_pd_ns_curves.py``, its frame read off ``z / |z|``), has the
-multipliers ``-exp((b - 5/2) T)`` and ``-exp(-T)``: the fold meets a period doubling, a
-fold-flip point, at ``b = 5/2``, ``mu = -25/16``.
-"""
+shooting problem, through :func:`jaxpursuit.curves.event_curve`), on the model of
+``quintic_flip.py``: the fold is at ``mu = -b^2/4`` and meets a period doubling at
+``b = 5/2``."""
 
 import csv
+import pathlib
 
 import numpy as np
 import pytest
@@ -20,25 +15,7 @@ from jaxpursuit.cli import main
 
 pytestmark = pytest.mark.slow
 
-QUINTIC = '''
-import jax.numpy as jnp
-import jaxpursuit as jp
-
-def f(s, p):
-    x, y, u, v = s[0], s[1], s[2], s[3]
-    r2 = x * x + y * y
-    c = p["mu"] + p["b"] * r2 - r2 * r2
-    w, alpha = p["w"], p["b"] - 2.5
-    cx, cy = x / jnp.sqrt(r2), y / jnp.sqrt(r2)  # the orbit's angle, for the half turn
-    h, d, q = (alpha - 1.0) / 2, (alpha + 1.0) / 2, u * u + v * v
-    return jnp.stack([c * x - w * y, w * x + c * y,
-                      -w / 2 * v + h * u + d * (cx * u + cy * v) - q * u,
-                      w / 2 * u + h * v + d * (cy * u - cx * v) - q * v])
-
-MODEL = jp.Model("quintic_fold_flip", f, ("x", "y", "u", "v"),
-                 {"mu": jp.Param(0.0), "w": jp.Param(2.0), "b": jp.Param(2.0)},
-                 guess=(1.0, 0.0, 0.0, 0.0))
-'''
+MODEL_FILE = pathlib.Path(__file__).with_name("quintic_flip.py")
 
 
 def test_fold_of_cycles_as_a_curve_from_the_command_line(tmp_path, capsys):
@@ -46,11 +23,9 @@ def test_fold_of_cycles_as_a_curve_from_the_command_line(tmp_path, capsys):
     mu = -1 = -b^2/4; the fold continued over b in [1, 3] is mu = -b^2/4 to 1e-11, both
     halves reaching the ends of the range, with the period 2 pi / w, and its one
     codimension-two point is the fold-flip at b = 5/2 (to 1e-9)."""
-    path = tmp_path / "quintic.py"
-    path.write_text(QUINTIC)
     out, png = tmp_path / "fold.csv", tmp_path / "fold.png"
     r = float(np.sqrt((2.0 + np.sqrt(2.0)) / 2))  # the outer cycle at mu = -1/2, b = 2
-    rc = main(["cycles", "--model", f"{path}:MODEL", "--param", "mu", "--from", "-0.5",
+    rc = main(["cycles", "--model", f"{MODEL_FILE}:MODEL", "--param", "mu", "--from", "-0.5",
                "--to", "-2", "--orbit", f"x={r!r}", "--orbit", "y=0", "--orbit", "u=0",
                "--orbit", "v=0", "--steps", "32",
                "--curve", "fold", "--curve-range", "b=1:3", "--curve-out", str(out),

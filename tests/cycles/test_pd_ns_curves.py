@@ -2,26 +2,21 @@
 test function of :func:`jaxpursuit.cycles.bifurcation_level` is a level of the shooting
 model, and :func:`jaxpursuit.curves.event_curve` follows its zero.
 
-Both models are the unit circle ``z' = (1 - |z|^2) z + i w z`` (period ``2 pi / w``,
-radial multiplier ``exp(-4 pi / w)``) with a transverse pair ``(u, v)`` whose multipliers
-are known in closed form:
+Two models with closed-form multipliers:
 
-- a half-twisted (Moebius) pair: ``(u, v)`` turns at half the orbit's rate, and in that
-  turning frame decays at rates ``alpha = a w - 1`` and ``-1``
-  (``(u, v)' = (w/2) J (u, v) + (alpha - 1)/2 (u, v) + (alpha + 1)/2 R(x, y) (u, v)``,
-  ``R(x, y) = [[x, y], [y, -x]]`` the reflection through the line at half the orbit's
-  angle). After one period the frame has turned by ``pi``, so the multipliers are
-  ``-exp(alpha T)`` and ``-exp(-T)``: a period doubling where ``alpha = 0``, on the curve
-  ``a = 1 / w``;
-- a half-twisted pair that turns into a real one: in the frame turning at half the orbit's
-  rate, ``(u, v)' = A (u, v)`` with ``A = [[nu, 1], [c, nu]]``, ``nu = a - w^2``,
-  ``c = k (w - 3/2)``. The multipliers ``-exp((nu +- sqrt(c)) T)`` are a complex pair on
-  the unit circle where ``nu = 0`` and ``c < 0``: a Neimark-Sacker point on the curve
-  ``a = w^2``, at the angle ``pi - sqrt(-c) T``. It reaches the strong resonances 1:4 and
-  1:3 where ``sqrt(-c) T`` is ``pi/2`` and ``pi/3`` (the roots of ``w^2 + 2.88 w - 4.32``
-  and ``w^2 + 6.48 w - 9.72`` for ``k = 0.18``), and 1:2 at ``w = 3/2``, where the pair
-  meets at ``-1`` (a Jordan block) and turns into the real pair ``-exp(+- sqrt(c) T)``
-  of a neutral saddle cycle.
+- ``quintic_flip.py``: the cycles of a quintic Hopf normal form beside a half-twisted
+  (Moebius) pair, which double on the line ``b = 55/32 - mu/2``; that line meets the fold
+  of cycles ``mu = -b^2/4`` at the fold-flip ``(mu, b) = (-25/16, 5/2)``;
+- the unit circle ``z' = (1 - |z|^2) z + i w z`` (period ``2 pi / w``, radial multiplier
+  ``exp(-4 pi / w)``) beside a half-twisted pair that turns into a real one: in the frame
+  turning at half the orbit's rate, ``(u, v)' = A (u, v)`` with ``A = [[nu, 1], [c, nu]]``,
+  ``nu = a - w^2``, ``c = k (w - 3/2)``. The multipliers ``-exp((nu +- sqrt(c)) T)`` are a
+  complex pair on the unit circle where ``nu = 0`` and ``c < 0``: a Neimark-Sacker point
+  on the curve ``a = w^2``, at the angle ``pi - sqrt(-c) T``. It reaches the strong
+  resonances 1:4 and 1:3 where ``sqrt(-c) T`` is ``pi/2`` and ``pi/3`` (the roots of
+  ``w^2 + 2.88 w - 4.32`` and ``w^2 + 6.48 w - 9.72`` for ``k = 0.18``), and 1:2 at
+  ``w = 3/2``, where the pair meets at ``-1`` (a Jordan block) and turns into the real pair
+  ``-exp(+- sqrt(c) T)`` of a neutral saddle cycle.
 
 Cubic terms ``-(u^2 + v^2) (u, v)`` make both bifurcations nondegenerate; they do not
 change the linearization at ``u = v = 0``, where the cycle lies.
@@ -35,20 +30,9 @@ import pytest
 
 import jaxpursuit as jp
 from jaxpursuit import curves, cycles
+from tests.cycles.quintic_flip import MODEL as QUINTIC
 
 X0 = np.array([1.0, 0.0, 0.0, 0.0])
-
-
-def _moebius(s, p):
-    x, y, u, v = s[0], s[1], s[2], s[3]
-    w = p["w"]
-    g = 1.0 - x * x - y * y
-    alpha = p["a"] * w - 1.0
-    c, d = (alpha - 1.0) / 2, (alpha + 1.0) / 2
-    q = u * u + v * v
-    du = -w / 2 * v + c * u + d * (x * u + y * v) - q * u
-    dv = w / 2 * u + c * v + d * (y * u - x * v) - q * v
-    return jnp.stack([g * x - w * y, w * x + g * y, du, dv])
 
 
 K, W_R2 = 0.18, 1.5  # the pair's c = K (w - W_R2)
@@ -70,8 +54,6 @@ def _twisted(s, p):
 
 
 PARAMS = {"a": jp.Param(0.5), "w": jp.Param(1.5)}
-MOEBIUS = jp.Model("moebius_pd_curve", _moebius, ("x", "y", "u", "v"), PARAMS,
-                   guess=(0.0, 0.0, 0.0, 0.0))
 TWISTED = jp.Model("twisted_ns_curve", _twisted, ("x", "y", "u", "v"), PARAMS,
                    guess=(0.0, 0.0, 0.0, 0.0))
 
@@ -90,36 +72,53 @@ def _curve(sm, kind, a0, a1, w0):
                               x0=[*X0, 2 * math.pi / w0], range=(1.0, 2.0), throw=True)
 
 
-def _multipliers(sm, c, i):
+def _multipliers(sm, c, i, names=("a", "w"), fixed=None):
+    """The multipliers at the curve's ``i``-th point (its parameters ``names``)."""
     u = jnp.asarray([c.values[s][i] for s in sm.states])
-    q = sm.parameters({"a": c.values["a"][i], "w": c.values["w"][i]})
+    q = sm.parameters({**(fixed or {}), **{k: c.values[k][i] for k in names}})
     return np.asarray(cycles.floquet(sm, u, q))
 
 
 @pytest.mark.slow
-def test_period_doubling_curve_from_a_family():
-    """The family in a at w = 3/2 doubles at a = 1/w = 2/3; that period doubling
-    continued over w in [1, 2] (cycles.event_curve, on the family's shooting problem) is
-    a = 1/w to 1e-11, with the period 2 pi / w to 1e-9 and a multiplier at -1 beside 1,
-    exp(-4 pi / w) and -exp(-2 pi / w) along the curve."""
-    g = cycles.CycleGuess("a", 0.3, X0, 2 * math.pi / 1.5, {"w": 1.5})
-    cb = cycles.continue_cycles(MOEBIUS, "a", g, 1.0, steps=32, method="rk8-compact",
+def test_period_doubling_curve_from_a_family_and_its_fold_flip():
+    """The family in b at mu = -6/5 doubles at b = 55/32 + 3/5; that period doubling
+    continued over mu in [-1.7, -0.5] (cycles.event_curve, on the family's shooting
+    problem) is the line b = 55/32 - mu/2 to 1e-11, on the outer cycles and, past the fold
+    of cycles where it turns back in mu, on the inner ones. The fold-flip is at
+    (mu, b) = (-25/16, 5/2) to 1e-9; the period is pi to 1e-9 and the multipliers 1,
+    exp(2 rho (b - 2 rho) T), -exp(-T) and -1 to 1e-8 along the curve."""
+    b0, mu0 = 2.2, -1.2
+    rho0 = (b0 + math.sqrt(b0 * b0 + 4 * mu0)) / 2  # the outer cycle
+    x0 = np.array([math.sqrt(rho0), 0.0, 0.0, 0.0])
+    g = cycles.CycleGuess("b", b0, x0, math.pi, {"mu": mu0, "w": 2.0})
+    cb = cycles.continue_cycles(QUINTIC, "b", g, 2.8, steps=32, method="rk8-compact",
                                 neimark_sacker=False)
     (pd,) = cb.period_doublings
-    assert pd["converged"] and pd["param"] == pytest.approx(2 / 3, abs=1e-10)
-    c = cycles.event_curve(cb, pd, "w", (1.0, 2.0), throw=True)
-    sm = _shooting(MOEBIUS, 0.3, 1.5)  # the family's section: through X0, normal to the flow
+    assert pd["converged"] and pd["param"] == pytest.approx(55 / 32 + 0.6, abs=1e-10)
+    c = cycles.event_curve(cb, pd, "mu", (-1.7, -0.5), throw=True)
     assert c.status_names == ("reached_end", "reached_end")
-    w, a = c.values["w"], c.values["a"]
-    assert w.min() == pytest.approx(1.0, abs=1e-12) and w.max() == pytest.approx(2.0)
-    np.testing.assert_allclose(a, 1 / w, atol=1e-11)
-    np.testing.assert_allclose(c.values["period"], 2 * np.pi / w, rtol=1e-9)
-    np.testing.assert_allclose(np.abs(c.values["u"]) + np.abs(c.values["v"]), 0, atol=1e-12)
-    for i in (0, len(w) // 2, len(w) - 1):
-        T = 2 * np.pi / w[i]
-        mu = np.sort(_multipliers(sm, c, i).real)
-        np.testing.assert_allclose(mu, sorted([-1.0, -math.exp(-T), math.exp(-2 * T), 1.0]),
-                                   atol=1e-8)
+    mu, b = c.values["mu"], c.values["b"]
+    # the curve turns back at the fold of cycles (its points do not fall on it exactly)
+    assert -25 / 16 - 1e-12 < mu.min() < -25 / 16 + 1e-2 and mu.max() == pytest.approx(-0.5)
+    np.testing.assert_allclose(b, 55 / 32 - mu / 2, atol=1e-11)
+    np.testing.assert_allclose(c.values["period"], np.pi, rtol=1e-9)
+    rho = c.values["x"] ** 2 + c.values["y"] ** 2
+    disc = np.sqrt(np.maximum(b * b + 4 * mu, 0.0))
+    root = np.where(rho > b / 2, (b + disc) / 2, (b - disc) / 2)
+    np.testing.assert_allclose(rho, root, atol=1e-9)
+    assert np.any(rho > b / 2 + 0.1) and np.any(rho < b / 2 - 0.1)   # both sides of the fold
+    (ff,) = [e for e in c.events if e["kind"] == "fold_flip"]
+    assert ff["converged"] and ff["mu"] == pytest.approx(-25 / 16, abs=1e-9)
+    assert ff["b"] == pytest.approx(2.5, abs=1e-9)
+    # the family's section: through x0, normal to the flow there
+    sm = cycles.shooting_model(QUINTIC, "b", x0, params={"mu": mu0, "w": 2.0, "b": b0},
+                               steps=32, method="rk8-compact")
+    T = math.pi
+    for i in (0, len(mu) // 3, len(mu) - 1):
+        want = sorted([1.0, math.exp(2 * rho[i] * (b[i] - 2 * rho[i]) * T), -math.exp(-T),
+                       -1.0])
+        mult = _multipliers(sm, c, i, ("b", "mu"), {"w": 2.0})
+        np.testing.assert_allclose(np.sort(mult.real), want, atol=1e-8)
 
 
 @pytest.mark.slow
@@ -155,12 +154,12 @@ def test_neimark_sacker_curve_and_its_strong_resonances():
 def test_bifurcation_level_refusals():
     """A bifurcation level is refused, before any work, for an unknown kind, a model that is
     not a shooting model and a planar cycle; its name is the one a family's events carry."""
-    sm = cycles.shooting_model(MOEBIUS, "a", X0, params={"a": 0.5, "w": 1.5}, steps=8)
+    sm = cycles.shooting_model(QUINTIC, "b", X0, steps=8)
     assert cycles.bifurcation_level(sm, "period_doubling").expr == "det(M+I)"
     with pytest.raises(jp.ModelError, match="must be one of period_doubling, neimark_sacker"):
         cycles.bifurcation_level(sm, "fold")
     with pytest.raises(jp.ModelError, match="not a shooting model"):
-        cycles.bifurcation_level(MOEBIUS, "period_doubling")
+        cycles.bifurcation_level(QUINTIC, "period_doubling")
     planar = jp.Model("planar_hopf_level", lambda s, p: jnp.stack(
         [s[0] - s[1] - s[0] ** 3, s[0] + s[1] - s[1] ** 3]), ("x", "y"), {"m": jp.Param(0.0)})
     psm = cycles.shooting_model(planar, "m", np.array([1.0, 0.0]), steps=8)
