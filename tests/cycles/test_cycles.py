@@ -79,7 +79,8 @@ def test_hopf_normal_form_subcritical():
     g = cycles.from_hopf(m, "mu", (0.0, (0.0, 0.0)), params={"w": W}, step=0.05)
     # l1 > 0: the cycles are on the side mu < 0
     assert g.l1 > 0 and g.value == pytest.approx(-0.05)
-    cb = cycles.continue_cycles(m, "mu", g, -0.5)
+    # rk8-compact: rk8's steps in the smaller program (the supercritical case takes rk8)
+    cb = cycles.continue_cycles(m, "mu", g, -0.5, method="rk8-compact")
     assert cb.branch.message.startswith("reached_end")
     assert np.all(cb.param < 0)
     _check_normal_form(cb, +1.0)
@@ -100,7 +101,9 @@ VDP_PERIOD = 6.663286859323  # mu = 1
 def test_van_der_pol_period(segments):
     m = _van_der_pol()
     g = cycles.CycleGuess("mu", 1.0, np.array([2.0, 0.0]), 6.6)
-    cb = cycles.continue_cycles(m, "mu", g, 1.2, steps=300, segments=segments)
+    # multiple shooting with rk8-compact (rk8's steps in the smaller program)
+    cb = cycles.continue_cycles(m, "mu", g, 1.2, steps=300, segments=segments,
+                                method="rk8" if segments == 1 else "rk8-compact")
     assert cb.param[0] == 1.0
     assert abs(cb.period[0] - VDP_PERIOD) < 1e-8
     assert cb.x0[0, 1] == pytest.approx(0.0, abs=1e-12)        # on the section v = 0
@@ -117,7 +120,7 @@ def test_fold_of_cycles():
     m = _normal_form(+2.0, quintic=-1.0)
     s = 1 - np.sqrt(0.5)                                          # mu = -0.5, unstable
     g = cycles.CycleGuess("mu", -0.5, np.array([np.sqrt(s), 0.0]), 2 * np.pi / W, {"w": W})
-    cb = cycles.continue_cycles(m, "mu", g, -2.0, bounds=(-2.0, -0.5))
+    cb = cycles.continue_cycles(m, "mu", g, -2.0, bounds=(-2.0, -0.5), method="rk8-compact")
     (fold,) = cb.folds
     assert fold["param"] == pytest.approx(-1.0, abs=1e-8)
     assert np.hypot(fold["state"]["x"], fold["state"]["y"]) == pytest.approx(1.0, abs=1e-6)
@@ -138,14 +141,17 @@ def test_batch_of_families_equals_single_calls():
                                          2 * np.pi / w, {"w": w}))
     # no cycle of this model passes through (0.3, 0) at mu = -1.5 (all radii are > 0.54)
     guesses.append(cycles.CycleGuess("mu", -1.5, np.array([0.3, 0.0]), 2.0, {"w": 2.0}))
-    cbs = cycles.continue_cycles(m, "mu", guesses, -2.0, bounds=(-2.0, -0.3))
+    # rk8-compact, as test_fold_of_cycles (the same problem): rk8's steps in the smaller
+    # program, which a batch compiles for its run in a fraction of rk8's time
+    kw = {"bounds": (-2.0, -0.3), "method": "rk8-compact"}
+    cbs = cycles.continue_cycles(m, "mu", guesses, -2.0, **kw)
     assert [cb.status for cb in cbs] == ["reached_end"] * 3 + ["nonfinite"]
     assert len(cbs[3].param) == 0
     for g, cb in zip(guesses[:3], cbs[:3]):
         (fold,) = cb.folds
         assert fold["param"] == pytest.approx(-1.0, abs=1e-8)
         np.testing.assert_allclose(cb.period, 2 * np.pi / g.params["w"], atol=1e-8)
-        one = cycles.continue_cycles(m, "mu", g, -2.0, bounds=(-2.0, -0.3))
+        one = cycles.continue_cycles(m, "mu", g, -2.0, **kw)
         assert one.model is cb.model  # the same problem: its programs are compiled once
         assert len(one.param) == len(cb.param)
         np.testing.assert_allclose(cb.param, one.param, atol=1e-12)
@@ -156,4 +162,4 @@ def test_batch_of_families_equals_single_calls():
         assert one.folds[0]["param"] == pytest.approx(fold["param"], abs=1e-12)
     with pytest.raises(jp.ModelError, match="same parameters"):
         cycles.continue_cycles(m, "mu", [guesses[0], cycles.CycleGuess(
-            "mu", -0.5, guesses[0].x, 3.0, {})], -2.0)
+            "mu", -0.5, guesses[0].x, 3.0, {})], -2.0, **kw)

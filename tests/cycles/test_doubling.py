@@ -49,7 +49,9 @@ def _attractor_return(c, x_sec, T_guess):
 @pytest.fixture(scope="module")
 def period_one():
     g = cycles.from_orbit(ROESSLER, "c", 2.5, [1.0, 1.0, 0.0], transient=200.0, span=20.0)
-    return g, cycles.continue_cycles(ROESSLER, "c", g, 3.2, settings=ST, steps=300)
+    # rk8-compact: rk8's steps in the smaller program (the doubled family inherits it)
+    return g, cycles.continue_cycles(ROESSLER, "c", g, 3.2, settings=ST, steps=300,
+                                     method="rk8-compact")
 
 
 def test_from_orbit_period(period_one):

@@ -37,7 +37,7 @@ def _guess(p):
 def test_sweep_of_cycle_quantities(tmp_path):
     grid = {"w": [1.0, 2.0, 3.0], "b": [1.5, 2.0, 2.5]}
     # rk8-compact: the same steps as rk8 in the smaller program, for a batch compiled for
-    # its run (the default form's batch is checked against single calls in test_cycles)
+    # its run (the two forms agree to 1e-13: test_flow_forms)
     kw = dict(at=[0.25], bounds=(-3.0, 0.5), chunk=4, progress=False, method="rk8-compact")
     out = tmp_path / "cycles.nc"
     ds = cycles.sweep_cycles(_model(), "mu", _guess, -3.0, grid, out=str(out), **kw)
