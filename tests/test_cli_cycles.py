@@ -67,7 +67,8 @@ def test_cycles_from_hopf_van_der_pol(vdp, tmp_path, capsys):
     6.66328685932313 and amplitude 2.00862 (x_max)."""
     out, ev, fig = tmp_path / "c.csv", tmp_path / "e.json", tmp_path / "c.png"
     rc = main(["cycles", "--model", vdp, "--param", "mu", "--from", "-0.5", "--to", "1",
-               "--out", str(out), "--events", str(ev), "--plot", str(fig)])
+               "--out", str(out), "--events", str(ev), "--plot", str(fig),
+               "--method", "rk8-compact"])  # rk8's steps in the smaller program
     text = capsys.readouterr().out
     assert rc == 0, text
     rows = list(csv.DictReader(out.open()))
