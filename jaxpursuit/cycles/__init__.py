@@ -19,7 +19,7 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
   or the implicit Kvaerno5 for stiff cycles; :data:`METHODS`).
 """
 
-from ._curves import CURVE_EVENTS, event_curve
+from ._curves import event_curve
 from ._family import continue_cycles, describe
 from ._flow import METHODS, flow
 from ._levels import BIFURCATIONS, bifurcation_level
@@ -30,4 +30,4 @@ from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
            "floquet", "flow", "METHODS", "bifurcation_level", "BIFURCATIONS", "CycleGuess",
-           "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve", "CURVE_EVENTS"]
+           "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve"]

@@ -12,12 +12,7 @@ from ..models import ModelError
 from ._levels import bifurcation_level
 from ._shooting import shooting_model
 
-__all__ = ["event_curve", "CURVE_EVENTS"]
-
-#: The events of a family that :func:`event_curve` continues (the names of
-#: :attr:`CycleBranch.folds`, ``period_doublings`` and ``neimark_sackers`` entries).
-CURVE_EVENTS = ("fold", "period_doubling", "neimark_sacker")
-
+__all__ = ["event_curve"]
 
 def _kind(event: dict) -> str:
     if event.get("kind") == "fold":
