@@ -58,6 +58,12 @@ class _Ctx:
 
     def _tangent(self, u, border, regular):
         _, A = value_and_jacobian(lambda v: self.F(v, regular), u)
+        t, bp = self.orient(A, border)
+        return t, A, bp
+
+    def orient(self, A, border):
+        """The unit tangent of the branch with Jacobian ``A = F_u`` (``n x (n+1)``),
+        oriented along ``border``, and the BP test det([F_u; t]) scaled by ``t.border``."""
         M = jnp.concatenate([A, border[None, :]], axis=0)
         e = jnp.zeros(self.n + 1).at[self.n].set(1.0)
         tt, d = solve_det(M, e)
@@ -66,7 +72,7 @@ class _Ctx:
         c = jnp.dot(border, t)
         t = jnp.where(c < 0, -t, t)
         bp = jnp.where(d == 0, 0.0, d / jnp.abs(c))  # exactly singular: no tangent, test 0
-        return t, A, bp
+        return t, bp
 
     def jac_orig(self, u, A):
         if not self.prob.through_singular:
@@ -118,15 +124,12 @@ class _Ctx:
                           + levs + dlevs)
         return lam, nu, ty, tests
 
-    def levels(self, u, A=None):
+    def levels(self, u, A):
         """The level functions at ``u``, a list; those with a ``jac_fn`` from the
-        Jacobian of the field there, taken from ``A`` (the continued field's, at ``u``)
-        where it is given, else computed once for all of them."""
+        Jacobian of the field there, taken from ``A`` (the continued field's, at ``u``)."""
         x, q = u[: self.n], self.q(u[self.n])
         J = None
         if any(lev.jac_fn is not None for lev in self.prob.levels):
-            if A is None:
-                _, A = value_and_jacobian(self.F, u)
             J = self.jac_orig(u, A)
         return [jnp.asarray(lev.fn(x, q) if lev.jac_fn is None else lev.jac_fn(x, q, J),
                             jnp.float64) for lev in self.prob.levels]
@@ -139,20 +142,23 @@ class _Ctx:
             for lev in self.prob.levels
         ]
 
-    def correct(self, u0, t0, s, guess, regular=False):
-        """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``.
+    def correct(self, u0, t0, s, guess, regular=False, jacobian=False):
+        """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``: ``(v, converged,
+        iterations)``, and with ``jacobian`` (static) also ``F_u`` at ``v``, from the same
+        loop (see :func:`newton`).
 
         A jitted function of explicit arguments (the problem static), so that its many
         call sites (main loop, end point, every refinement loop) share one trace."""
         if isinstance(regular, bool):
-            return _correct_s(self.prob, regular, self.p, self.s, u0, t0, s, guess)
-        return _correct_t(self.prob, self.p, self.s, u0, t0, s, guess, regular)
+            return _correct_s(self.prob, regular, jacobian, self.p, self.s, u0, t0, s, guess)
+        return _correct_t(self.prob, jacobian, self.p, self.s, u0, t0, s, guess, regular)
 
-    def _correct(self, u0, t0, s, guess, regular):
+    def _correct(self, u0, t0, s, guess, regular, jacobian):
         def G(v):
             return jnp.concatenate([self.F(v, regular), jnp.dot(t0, v - u0)[None] - s])
 
-        return newton(G, guess, self.s.newton_tol, self.s.max_newton)
+        out = newton(G, guess, self.s.newton_tol, self.s.max_newton, jacobian)
+        return out[:3] + (out[4][: self.n],) if jacobian else out
 
 
 @functools.partial(jit, static_argnums=(0,))
@@ -160,14 +166,14 @@ def _point(prob, p, st, u, t, A, bp):
     return _Ctx(prob, p, st)._point(u, t, A, bp)
 
 
+@functools.partial(jit, static_argnums=(0, 1, 2))
+def _correct_s(prob, regular, jacobian, p, st, u0, t0, s, guess):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian)
+
+
 @functools.partial(jit, static_argnums=(0, 1))
-def _correct_s(prob, regular, p, st, u0, t0, s, guess):
-    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
-
-
-@functools.partial(jit, static_argnums=(0,))
-def _correct_t(prob, p, st, u0, t0, s, guess, regular):
-    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular)
+def _correct_t(prob, jacobian, p, st, u0, t0, s, guess, regular):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian)
 
 
 @functools.partial(jit, static_argnums=(0, 1))

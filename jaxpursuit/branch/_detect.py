@@ -25,16 +25,22 @@ from ._detectors import (
     K_STAB,
     Intervals,
 )
-from ._newton import value_and_jacobian
 from ._result import Events
 
 
 def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None,
             certify=None):
-    """Illinois (secant/bisection) iteration on ``test_fn(u)`` along the branch between
-    ``u0`` (tangent ``t0``) and ``u1`` (one traced loop whose body is the whole iteration:
-    long by design); candidates are Newton-corrected onto the branch.
-    ``f_hi`` replaces the test at ``u1`` (for an exit point that is not on the branch).
+    """Illinois (secant/bisection) iteration on ``test_fn(u, A)`` (``A = F_u`` at ``u``)
+    along the branch between ``u0`` (tangent ``t0``) and ``u1`` (one traced loop whose body
+    is the whole iteration: long by design); candidates are Newton-corrected onto the
+    branch. ``f_hi`` replaces the test at ``u1`` (for an exit point that is not on the
+    branch).
+
+    The test at the bracket's ends is evaluated by the first two passes of the same loop,
+    and the corrector returns ``F_u`` at its point (:func:`newton` with ``jacobian``), from
+    which the test and the tangent at the refined point are taken: the compiled program
+    holds one copy of the test and one of the Jacobian, where separate evaluations before
+    and after the loop would each be another.
 
     ``certify`` (a bool, traced; ``test_fn`` then returns ``(value, err)``): where true,
     the loop evaluates the test twice more once it has converged, at ``v -+ h c`` with
@@ -44,11 +50,11 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
     opposite signs there, each larger than its rounding-error bound ``err`` (the test at
     ``-+ h`` without its shift, see :meth:`_Ctx.type_test`). Where rounding hides the sign
     over a wider interval (zeros that coincide or nearly so, a test that vanishes to
-    higher order) the point is not separated from its neighbours. The two evaluations are
-    iterations of the same loop, so the compiled program holds one copy of the test, and
-    the time they take overlaps the refinement of the other lanes under vmap.
+    higher order) the point is not separated from its neighbours. These evaluations are
+    iterations of the same loop too, and the time they take overlaps the refinement of the
+    other lanes under vmap.
 
-    Returns ``(u, t, converged, iterations, test value)``.
+    Returns ``(u, t, converged, iterations, test value, F_u at u)``.
     """
     bisect = jnp.asarray(bisect, bool)
     s1 = jnp.dot(t0, u1 - u0)
@@ -58,42 +64,43 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
         certify = jnp.asarray(certify, bool)
         fn = test_fn
     else:
-        def fn(w):
-            return test_fn(w), jnp.zeros(())
+        def fn(w, A):
+            return test_fn(w, A), jnp.zeros(())
 
-    f_lo0 = fn(u0)[0]
-    f_hi0 = fn(u1)[0] if f_hi is None else f_hi
     tol = ctx.s.refine_tol * (1.0 + jnp.abs(s1))
     h = jnp.maximum(4.0 * ctx.s.refine_tol, 1e-8) * (1.0 + jnp.abs(s1))
-    # phase 0: refining; 1, 2: the certification's evaluations at s_v - h, s_v + h; 3: done
+    # phase -2, -1: the test at u0 and at u1 (no Newton iteration: they are branch
+    # points); 0: refining; 1, 2: the certification's evaluations at s_v - h, s_v + h;
+    # 3: done
 
     def cond(c):
         it, done, phase = c[8], c[9], c[12]
-        return ((it < max_iter) | (phase > 0)) & ~done
+        return ((it < max_iter) | (phase != 0)) & ~done
 
     def body(c):
-        (s_lo, f_lo, s_hi, f_hi, side, v_prev, conv_prev, fv_prev, it, done_prev, s_last,
-         small_prev, phase, s_v, raws, errs) = c
-        ref = phase == 0
-        s_sec, ok = secant_point(s_lo, s_hi, f_lo, f_hi)
+        (s_lo, f_lo, s_hi, f_hi_c, side, v_prev, conv_prev, fv_prev, it, done_prev, s_last,
+         small_prev, phase, s_v, raws, errs, A_prev, f_ends) = c
+        ref, pre = phase == 0, phase < 0
+        s_sec, ok = secant_point(s_lo, s_hi, f_lo, f_hi_c)
         s = jnp.where(bisect, 0.5 * (s_lo + s_hi), s_sec)
-        guess = u0 + (s / s1) * (u1 - u0)
-        if cert:
-            # the certification's points are not corrected onto the branch (they are off it
-            # by h times the chord's angle to the branch, far below the distance h that
-            # they certify): no Newton iteration in those steps, nor in a lane that is
-            # done (under vmap the body runs for every lane until all are done)
-            cx = _Ctx(ctx.prob, ctx.p, eqx.tree_at(
-                lambda z: z.max_newton, ctx.s,
-                jnp.where(ref & ~done_prev, ctx.s.max_newton, 0).astype(jnp.int32)))
-            v, conv, _ = cx.correct(u0, t0, s, guess, regular)
-            w = v_prev + (jnp.where(phase == 1, -h, h) / s1) * (u1 - u0)
-            v = jnp.where(ref, v, w)
-        else:
-            v, conv, _ = ctx.correct(u0, t0, s, guess, regular)
-        fv, err = fn(v)
+        # the points that are not corrected onto the branch: the bracket's ends, and the
+        # certification's (off it by h times the chord's angle to the branch, far below
+        # the distance h that they certify); no Newton iteration in those steps, nor in a
+        # lane that is done (under vmap the body runs for every lane until all are done)
+        w = jnp.where(phase == -2, u0, jnp.where(
+            phase == -1, u1, v_prev + (jnp.where(phase == 1, -h, h) / s1) * (u1 - u0)))
+        guess = jnp.where(ref, u0 + (s / s1) * (u1 - u0), w)
+        cx = _Ctx(ctx.prob, ctx.p, eqx.tree_at(
+            lambda z: z.max_newton, ctx.s,
+            jnp.where(ref & ~done_prev, ctx.s.max_newton, 0).astype(jnp.int32)))
+        v, conv, _, A = cx.correct(u0, t0, s, guess, regular, jacobian=True)
+        v = jnp.where(ref, v, w)
+        fv, err = fn(v, A)
+        if f_hi is not None:  # the exit point's value replaces the test at u1
+            fv = jnp.where(phase == -1, f_hi, fv)
+        f_ends = jnp.where(jnp.arange(2) == phase + 2, fv, f_ends)
         s_lo_new, s_hi_new, f_lo_new, f_hi_new, side_new = illinois_update(
-            s_lo, s_hi, f_lo, f_hi, side, s, fv)
+            s_lo, s_hi, f_lo, f_hi_c, side, s, fv)
         # converged: the bracket is closed, or a secant step (superlinear) moved less than
         # the tolerance; bisection steps only close the bracket
         small_step = ~bisect & ok & (jnp.abs(s - s_last) <= tol)
@@ -107,30 +114,37 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
             nxt = jnp.where(ref, jnp.where(done & certify, 1, 0), phase + 1)
             fin = jnp.where(ref, done & ~certify, phase == 2)
         else:
-            nxt, fin = phase, done
+            nxt, fin = jnp.where(pre, phase + 1, phase), done & ~pre
+        # the ends' values start the bracket; u1 is the result until a step is taken
+        at_u1 = phase == -1
 
         def keep(new, old):
             return jnp.where(ref, new, old)
 
-        return (keep(s_lo_new, s_lo), keep(f_lo_new, f_lo), keep(s_hi_new, s_hi),
-                keep(f_hi_new, f_hi), keep(side_new, side), keep(v, v_prev),
-                keep(conv, conv_prev), keep(fv, fv_prev), it + 1, fin, keep(s, s_last),
-                keep(small_step, small_prev), nxt.astype(jnp.int32), keep(s, s_v), raws, errs)
+        return (keep(s_lo_new, s_lo), jnp.where(phase == -2, fv, keep(f_lo_new, f_lo)),
+                keep(s_hi_new, s_hi), jnp.where(at_u1, fv, keep(f_hi_new, f_hi_c)),
+                keep(side_new, side), keep(v, v_prev), keep(conv, conv_prev),
+                jnp.where(at_u1, fv, keep(fv, fv_prev)), it + jnp.where(pre, 0, 1), fin,
+                keep(s, s_last), keep(small_step, small_prev), nxt.astype(jnp.int32),
+                keep(s, s_v), raws, errs, jnp.where(ref | at_u1, A, A_prev), f_ends)
 
-    init = (jnp.zeros(()), f_lo0, s1, f_hi0, jnp.zeros((), jnp.int32), u1, jnp.ones((), bool),
-            f_hi0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), s1, jnp.zeros((), bool),
-            jnp.zeros((), jnp.int32), s1, jnp.zeros(2), jnp.zeros(2))
+    n = ctx.n
+    zero = jnp.zeros(())
+    init = (zero, zero, s1, zero, jnp.zeros((), jnp.int32), u1, jnp.ones((), bool), zero,
+            jnp.zeros((), jnp.int32), jnp.zeros((), bool), s1, jnp.zeros((), bool),
+            jnp.full((), -2, jnp.int32), s1, jnp.zeros(2), jnp.zeros(2),
+            jnp.zeros((n, n + 1)), jnp.zeros(2))
     (s_lo, _, s_hi, _, _, v, conv, fv, it, _, _, small, phase, _, raws,
-     errs) = lax.while_loop(cond, body, init)
-    not_pole = jnp.abs(fv) <= jnp.maximum(jnp.abs(f_lo0), jnp.abs(f_hi0))
+     errs, A, f_ends) = lax.while_loop(cond, body, init)
+    not_pole = jnp.abs(fv) <= jnp.max(jnp.abs(f_ends))
     converged = (conv & ((s_hi - s_lo <= tol) | (fv == 0) | small) & not_pole
                  & jnp.isfinite(fv))
     if cert:
         sure = (raws[0] * raws[1] < 0) & jnp.all(jnp.abs(raws) > errs) & (phase == 3)
         converged = converged & (~certify | sure)
         it = it - jnp.where(phase == 3, 2, 0)  # the refinement's own iterations
-    t, _, _ = ctx.tangent(v, t0, regular)
-    return v, t, converged, it, fv
+    t, _ = ctx.orient(A, t0)
+    return v, t, converged, it, fv, A
 
 
 def _check_critical(kind0, kind, conv, lam):
@@ -193,13 +207,13 @@ def _test_function(prob, dets, tests):
     and the Jacobian) and the one of ``d`` is selected."""
     n = prob.model.n
 
-    def test(c, v, t0, d, jl, ref):
-        out, A = {}, None
+    def test(c, v, t0, d, jl, ref, A):
+        """The test of detector ``d`` at ``v``, where the continued field's Jacobian is
+        ``A`` (from the corrector: see :func:`_refine`)."""
+        out = {}
         if tests & {"fold", "bp", "touch"}:
-            t, A, bp = c.tangent(v, t0)
+            t, bp = c.orient(A, t0)
             out.update(fold=t[n], bp=bp)
-        elif tests & {"crit", "type"}:
-            _, A = value_and_jacobian(c.F, v)
         if tests & {"crit", "type"}:
             J = c.jac_orig(v, A)
             lam = eigvals(J)
@@ -221,10 +235,6 @@ def _test_function(prob, dets, tests):
         return vals[d]
 
     return test
-
-
-def _levels_at(prob, c, v):
-    return jnp.stack(c.levels(v))
 
 
 def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
@@ -255,12 +265,11 @@ def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
         # the type test, n > 3: relative to the pair count on the bracket's complex side
         ref = jnp.maximum(TV[step, C_TYPE], TV[step + 1, C_TYPE]).astype(jnp.int32) \
             if n > 3 else None
-        v, t, conv, it, _ = _refine(
-            ctx, u0, t0, u1, lambda w: test(ctx, w, t0, d, jl, ref),
+        v, t, conv, it, _, A = _refine(
+            ctx, u0, t0, u1, lambda w, A: test(ctx, w, t0, d, jl, ref, A),
             type_det[d] & (model.n > 3), st.refine_iters,
             certify=type_det[d] if "type" in tests else None)
         if prob.spectral:
-            _, A = value_and_jacobian(ctx.F, v)
             lam = eigvals(ctx.jac_orig(v, A))
         else:
             lam = jnp.full((n,), jnp.nan * (1 + 1j))
@@ -270,7 +279,7 @@ def _refine_candidates(prob, ctx, st, buf, dets, tests, test, empty, L):
         lam = jnp.where(jnp.abs(ctx.domain(v)) < st.boundary, jnp.nan * (1 + 1j), lam)
         if any(lev.touch for lev in prob.levels):
             # a touch counts only where the level is (nearly) reached
-            g = _levels_at(prob, ctx, v)[jnp.maximum(jl, 0)]
+            g = jnp.stack(ctx.levels(v, A))[jnp.maximum(jl, 0)]
             kind = jnp.where((kind0 < 0) & (jnp.abs(g) > st.touch_tol), 0, kind)
         ev = Events(
             kind=ev.kind.at[k].set(kind), param=ev.param.at[k].set(v[n]),

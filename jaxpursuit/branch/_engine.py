@@ -33,7 +33,7 @@ from ..stability import UNDEFINED
 from ._context import _Ctx, _null_vector
 from ._detect import _events, _refine
 from ._detectors import C_BP, C_FOLD, C_LEV
-from ._newton import newton, residual_small, value_and_jacobian
+from ._newton import newton, residual_small
 from ._problem import ContinuationProblem
 from ._result import (
     BOUNDARY,
@@ -112,8 +112,9 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
     def G0(v):
         return jnp.concatenate([ctx.F(v), (v[n] - start)[None]])
 
-    u_s, conv0, it0 = newton(G0, u_init, st.newton_tol, st.max_newton)
-    F0, A0 = value_and_jacobian(ctx.F, u_s)
+    # G0's value and Jacobian at u_s, from the Newton loop: F and F_u there (its rows)
+    u_s, conv0, it0, G0_s, J0 = newton(G0, u_init, st.newton_tol, st.max_newton, True)
+    F0, A0 = G0_s[:n], J0[:n]
     t_s = _null_vector(A0)
     want = dir_sign * jnp.where(stop != start, jnp.sign(stop - start), 1.0)
     big = jnp.argmax(jnp.abs(t_s))
@@ -149,8 +150,8 @@ def _step(prob, st, c, p):
     running = c.status == RUNNING
     u, t, ds, i, u_s, t_s = c.u, c.t, c.ds, c.i, c.u_s, c.t_s
     u_pred = u + ds * t
-    v, conv, it = ctx.correct(u, t, ds, u_pred)
-    t_new, A, bp = ctx.tangent(v, t)
+    v, conv, it, A = ctx.correct(u, t, ds, u_pred, jacobian=True)
+    t_new, bp = ctx.orient(A, t)
     finite = jnp.all(jnp.isfinite(v)) & jnp.all(jnp.isfinite(t_new))
     if prob.through_singular:
         pred_out = jnp.zeros((), bool)
@@ -216,14 +217,17 @@ def _finish(prob, st, c, buf, p):
     # regular point there), the parameter end on the field itself
     use_reg = is_bnd if regular else False
 
-    def end_test(v):
+    def end_test(v, _):
         return jnp.where(is_end, v[n] - edge, ctx.domain(v) - target)
 
-    u_f, t_f, conv_f, it_f, _ = _refine(
+    u_f, t_f, conv_f, it_f, _, A_f = _refine(
         ctx, u_last, t_last, c.u_exit, end_test, False,
         jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit,
     )
-    _, A_f, bp_f = ctx.tangent(u_f, t_f)  # the original field: undefined on r = 0
+    if regular:  # the original field's Jacobian (undefined on r = 0), not the regular one's
+        _, A_f, bp_f = ctx.tangent(u_f, t_f)
+    else:
+        _, bp_f = ctx.orient(A_f, t_f)
     lam_f, nu_f, ty_f, tv_f = ctx.point(u_f, t_f, A_f, bp_f)
     # the singular end point is not a regular point of the field: no fold/BP tests there
     for col in (C_FOLD, C_BP):

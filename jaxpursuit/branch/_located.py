@@ -96,11 +96,15 @@ def locate_events(problem: ContinuationProblem, p: dict, settings: Settings, eng
         the desingularised field, regular near the singular boundary; its spurious zeros
         on the boundary are refused)."""
         u = jnp.concatenate([x, jnp.asarray(lam, jnp.float64)[None]])
-        v, conv, it = ctx.correct(u, e, 0.0, u, reg)
-        return v, conv & (ctx.domain(v) >= settings.boundary), it
+        v, conv, it, A = ctx.correct(u, e, 0.0, u, reg, jacobian=True)
+        return v, conv & (ctx.domain(v) >= settings.boundary), it, A
 
-    def spectrum(v):
-        _, A = value_and_jacobian(ctx.F, v)
+    def spectrum(v, A):
+        """The original field's Jacobian and eigenvalues at ``v``, from ``A``, the
+        Jacobian that the corrector returned there (the desingularised field's where
+        ``regular``: then evaluated again)."""
+        if regular:
+            _, A = value_and_jacobian(ctx.F, v)
         J = ctx.jac_orig(v, A)
         return J, eigvals(J)
 
@@ -125,17 +129,17 @@ def locate_events(problem: ContinuationProblem, p: dict, settings: Settings, eng
 
     # the type change may lie close to the singular end point: its equilibria are found
     # on the desingularised field, as the branch finds its end point
-    u0, c0, i0 = at(jnp.where(has, lo, end), x_at(lo), regular)
-    u1, c1, i1 = at(jnp.where(has, hi, end), x_at(hi), regular)
-    J0, l0 = spectrum(u0)
-    J1, l1 = spectrum(u1)
+    u0, c0, i0, A0 = at(jnp.where(has, lo, end), x_at(lo), regular)
+    u1, c1, i1, A1 = at(jnp.where(has, hi, end), x_at(hi), regular)
+    J0, l0 = spectrum(u0, A0)
+    J1, l1 = spectrum(u1, A1)
     # n > 3: the test relative to the pair count on the bracket's complex side
     ref = (jnp.maximum(ctx.type_column(J0, l0), ctx.type_column(J1, l1)).astype(jnp.int32)
            if n > 3 else None)
     f0, f1 = ctx.type_test(J0, l0, ref)[0], ctx.type_test(J1, l1, ref)[0]
 
-    def test(v):
-        J, lam = spectrum(v)
+    def test(v, A):
+        J, lam = spectrum(v, A)
         return ctx.type_test(J, lam, ref)
 
     ends = has & c0 & c1 & ((f0 < 0) != (f1 < 0)) & (u1[n] > u0[n])
@@ -144,15 +148,15 @@ def locate_events(problem: ContinuationProblem, p: dict, settings: Settings, eng
     # parameter, so a small parameter range is refined as finely as the branch does)
     d = u1 - u0
     chord = d / jnp.maximum(jnp.sqrt(jnp.sum(d * d)), 1e-300)
-    u_t, _, conv_t, it_t, _ = _refine(ctx, u0, chord, u1, test, n > 3,
+    u_t, _, conv_t, it_t, _, _ = _refine(ctx, u0, chord, u1, test, n > 3,
                                       jnp.where(ends, settings.refine_iters, 0),
                                       regular=regular, certify=jnp.asarray(True))
     conv_t = conv_t & ends & (ctx.domain(u_t) >= settings.boundary)
 
     u_r, c_r, l_r, it_r = [], [], [], jnp.zeros((), jnp.int32)
     for j, x in enumerate(seed["x_rec"]):
-        u, c, it = at(seed["rec_values"][j], x)
-        lam = eigvals(ctx.jac_orig(u, value_and_jacobian(ctx.F, u)[1]))
+        u, c, it, A = at(seed["rec_values"][j], x)
+        lam = eigvals(ctx.jac_orig(u, A))
         u_r.append(u)
         c_r.append(c)
         l_r.append(jnp.where(jnp.abs(ctx.domain(u)) < settings.boundary, jnp.nan * (1 + 1j),

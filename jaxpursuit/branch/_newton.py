@@ -31,7 +31,7 @@ def residual_small(g, J, v, tol):
     return jnp.all(jnp.abs(g) <= jnp.sqrt(tol) * scale)
 
 
-def newton(G, v0, tol, max_iter):
+def newton(G, v0, tol, max_iter, jacobian: bool = False):
     """Solve ``G(v) = 0`` for square ``G`` by Newton's method.
 
     Arguments:
@@ -40,23 +40,22 @@ def newton(G, v0, tol, max_iter):
         tol: converged when the Newton step satisfies ``|dv|_inf <= tol (1 + |v|_inf)``
             (the step is applied, so the result is accurate to about ``tol**2``).
         max_iter: at most this many iterations (a traced value).
+        jacobian: also return ``G`` and its Jacobian at the returned ``v`` (static). They
+            are evaluated by one more pass of the same loop body, so the compiled program
+            holds one copy of the Jacobian, not a second one after the loop: the tangent
+            of a continuation step, which needs ``G_v`` at the corrected point, costs no
+            further compile.
 
     Where the Jacobian is singular (the step is not finite) and the residual is already
     within the tolerance, the iterate is accepted as it is: at a branch point the bordered
     Jacobian of a continuation is singular, and a refinement can land on the point exactly.
 
     Returns:
-        ``(v, converged, iterations)``. A non-finite iterate stops the iteration with
-        ``converged = False``.
+        ``(v, converged, iterations)``, and with ``jacobian`` also ``(G(v), G_v(v))``. A
+        non-finite iterate stops the iteration with ``converged = False``.
     """
 
-    def cond(c):
-        _, it, conv, ok = c
-        return (it < max_iter) & ~conv & ok
-
-    def body(c):
-        v, it, _, _ = c
-        g, J = value_and_jacobian(G, v)
+    def update(v, it, g, J):
         dv, _ = solve_det(J, -g)
         at_root = jnp.max(jnp.abs(g)) <= tol * (1.0 + jnp.max(jnp.abs(v)))
         dv = jnp.where(at_root & ~jnp.all(jnp.isfinite(dv)), 0.0, dv)
@@ -66,7 +65,35 @@ def newton(G, v0, tol, max_iter):
         v_new = jnp.where(ok, v_new, v)
         return v_new, it + 1, conv, ok
 
-    v, it, conv, ok = lax.while_loop(
-        cond, body, (v0, jnp.zeros((), jnp.int32), jnp.zeros((), bool), jnp.ones((), bool))
-    )
-    return v, conv & ok, it
+    zero, no, yes = jnp.zeros((), jnp.int32), jnp.zeros((), bool), jnp.ones((), bool)
+    if not jacobian:
+        def cond(c):
+            _, it, conv, ok = c
+            return (it < max_iter) & ~conv & ok
+
+        def body(c):
+            v, it, _, _ = c
+            g, J = value_and_jacobian(G, v)
+            return update(v, it, g, J)
+
+        v, it, conv, ok = lax.while_loop(cond, body, (v0, zero, no, yes))
+        return v, conv & ok, it
+
+    # the same iteration; the pass after the last update only evaluates G and G_v
+    def cond_j(c):
+        return ~c[5]
+
+    def body_j(c):
+        v, it, conv, ok, last, _, _, _ = c
+        g, J = value_and_jacobian(G, v)
+        v_n, it_n, conv_n, ok_n = update(v, it, g, J)
+        v, it, conv, ok = (jnp.where(last, a, b) for a, b in
+                           zip((v, it, conv, ok), (v_n, it_n, conv_n, ok_n)))
+        stop = ~((it < max_iter) & ~conv & ok)
+        return v, it, conv, ok, stop, last, g, J
+
+    m = v0.shape[0]
+    g0 = jnp.zeros((m,), jnp.float64)
+    init = (v0, zero, no, yes, ~(zero < max_iter), no, g0, jnp.zeros((m, m), jnp.float64))
+    v, it, conv, ok, _, _, g, J = lax.while_loop(cond_j, body_j, init)
+    return v, conv & ok, it, g, J
