@@ -41,6 +41,8 @@ class Level:
             (:func:`jaxpursuit.curves.event_curve`) are its codimension-two points, reported
             as that curve's events under their ``expr`` (the strong resonances along a
             curve of Neimark-Sacker points of cycles).
+        name: what a curve of this level's zero is a curve of, in its results and
+            figures (``"period_doubling"``); ``None``: ``"level EXPR"``.
     """
 
     expr: str
@@ -48,6 +50,7 @@ class Level:
     touch: bool = True
     jac_fn: Callable | None = None
     codim2: tuple = ()
+    name: str | None = None
 
 
 def _compile_side(text: str, names: set, where: str):

@@ -74,6 +74,8 @@ class EventSpec:
 
     @property
     def label(self) -> str:
+        if self.kind == "level" and getattr(self.level, "name", None):
+            return self.level.name
         if self.kind in ("level", "touch"):
             return f"level {self.level.expr}" + (" (touched)" if self.kind == "touch" else "")
         return self.kind

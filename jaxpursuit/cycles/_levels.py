@@ -10,6 +10,8 @@ engine's own fold, and needs no level).
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax.numpy as jnp
 
 from ..branch import Level
@@ -195,4 +197,5 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
     if info["n"] < 3:
         raise ModelError(f"a planar cycle has one nontrivial multiplier, exp(int div f dt) > "
                          f"0: no {kind.replace('_', '-')} in {info['n']} states")
-    return _pd_level(sm) if kind == "period_doubling" else _ns_level(sm, smooth=True)
+    lev = _pd_level(sm) if kind == "period_doubling" else _ns_level(sm, smooth=True)
+    return dataclasses.replace(lev, name=kind)

@@ -96,7 +96,7 @@ def test_period_doubling_curve_from_a_family_and_its_fold_flip():
     (pd,) = cb.period_doublings
     assert pd["converged"] and pd["param"] == pytest.approx(55 / 32 + 0.6, abs=1e-10)
     c = cycles.event_curve(cb, pd, "mu", (-1.7, -0.5), throw=True)
-    assert c.status_names == ("reached_end", "reached_end")
+    assert c.status_names == ("reached_end", "reached_end") and c.event == "period_doubling"
     mu, b = c.values["mu"], c.values["b"]
     # the curve turns back at the fold of cycles (its points do not fall on it exactly)
     assert -25 / 16 - 1e-12 < mu.min() < -25 / 16 + 1e-2 and mu.max() == pytest.approx(-0.5)
@@ -129,7 +129,7 @@ def test_neimark_sacker_curve_and_its_strong_resonances():
     pair with product 1 after it)."""
     sm = _shooting(TWISTED, 1.3, 1.25)
     c = _curve(sm, "neimark_sacker", 1.3, 2.0, 1.25)
-    assert c.status_names == ("reached_end", "reached_end")
+    assert c.status_names == ("reached_end", "reached_end") and c.event == "neimark_sacker"
     w, a = c.values["w"], c.values["a"]
     assert w.min() == pytest.approx(1.0, abs=1e-12) and w.max() == pytest.approx(2.0)
     np.testing.assert_allclose(a, w ** 2, atol=1e-11)
@@ -155,7 +155,8 @@ def test_bifurcation_level_refusals():
     """A bifurcation level is refused, before any work, for an unknown kind, a model that is
     not a shooting model and a planar cycle; its name is the one a family's events carry."""
     sm = cycles.shooting_model(QUINTIC, "b", X0, steps=8)
-    assert cycles.bifurcation_level(sm, "period_doubling").expr == "det(M+I)"
+    lev = cycles.bifurcation_level(sm, "period_doubling")
+    assert (lev.expr, lev.name) == ("det(M+I)", "period_doubling")
     with pytest.raises(jp.ModelError, match="must be one of period_doubling, neimark_sacker"):
         cycles.bifurcation_level(sm, "fold")
     with pytest.raises(jp.ModelError, match="not a shooting model"):
