@@ -29,7 +29,7 @@ from ._result import Events
 
 
 def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None,
-            certify=None):
+            certify=None, jacobian=True):
     """Illinois (secant/bisection) iteration on ``test_fn(u, A)`` (``A = F_u`` at ``u``)
     along the branch between ``u0`` (tangent ``t0``) and ``u1`` (one traced loop whose body
     is the whole iteration: long by design); candidates are Newton-corrected onto the
@@ -37,10 +37,13 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
     branch).
 
     The test at the bracket's ends is evaluated by the first two passes of the same loop,
-    and the corrector returns ``F_u`` at its point (:func:`newton` with ``jacobian``), from
-    which the test and the tangent at the refined point are taken: the compiled program
-    holds one copy of the test and one of the Jacobian, where separate evaluations before
-    and after the loop would each be another.
+    and with ``jacobian`` (static) the corrector returns ``F_u`` at its point
+    (:func:`newton` with ``jacobian``), from which the test and the tangent at the refined
+    point are taken: the compiled program holds one copy of the test and one of the
+    Jacobian, where separate evaluations before and after the loop would each be another.
+    Without it (a test that needs no Jacobian, such as the end point's) ``A`` is ``None``
+    and the tangent is computed once after the loop: one more copy in the program, but no
+    Jacobian per iteration at run time.
 
     ``certify`` (a bool, traced; ``test_fn`` then returns ``(value, err)``): where true,
     the loop evaluates the test twice more once it has converged, at ``v -+ h c`` with
@@ -93,7 +96,10 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
         cx = _Ctx(ctx.prob, ctx.p, eqx.tree_at(
             lambda z: z.max_newton, ctx.s,
             jnp.where(ref & ~done_prev, ctx.s.max_newton, 0).astype(jnp.int32)))
-        v, conv, _, A = cx.correct(u0, t0, s, guess, regular, jacobian=True)
+        if jacobian:
+            v, conv, _, A = cx.correct(u0, t0, s, guess, regular, jacobian=True)
+        else:
+            (v, conv, _), A = cx.correct(u0, t0, s, guess, regular), None
         v = jnp.where(ref, v, w)
         fv, err = fn(v, A)
         if f_hi is not None:  # the exit point's value replaces the test at u1
@@ -126,7 +132,8 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
                 keep(side_new, side), keep(v, v_prev), keep(conv, conv_prev),
                 jnp.where(at_u1, fv, keep(fv, fv_prev)), it + jnp.where(pre, 0, 1), fin,
                 keep(s, s_last), keep(small_step, small_prev), nxt.astype(jnp.int32),
-                keep(s, s_v), raws, errs, jnp.where(ref | at_u1, A, A_prev), f_ends)
+                keep(s, s_v), raws, errs,
+                A_prev if A is None else jnp.where(ref | at_u1, A, A_prev), f_ends)
 
     n = ctx.n
     zero = jnp.zeros(())
@@ -143,7 +150,10 @@ def _refine(ctx, u0, t0, u1, test_fn, bisect, max_iter, regular=False, f_hi=None
         sure = (raws[0] * raws[1] < 0) & jnp.all(jnp.abs(raws) > errs) & (phase == 3)
         converged = converged & (~certify | sure)
         it = it - jnp.where(phase == 3, 2, 0)  # the refinement's own iterations
-    t, _ = ctx.orient(A, t0)
+    if jacobian:
+        t, _ = ctx.orient(A, t0)
+    else:
+        t, A, _ = ctx.tangent(v, t0, regular)
     return v, t, converged, it, fv, A
 
 

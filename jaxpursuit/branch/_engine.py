@@ -222,7 +222,7 @@ def _finish(prob, st, c, buf, p):
 
     u_f, t_f, conv_f, it_f, _, A_f = _refine(
         ctx, u_last, t_last, c.u_exit, end_test, False,
-        jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit,
+        jnp.where(need, st.refine_iters, 0), regular=use_reg, f_hi=f_exit, jacobian=False,
     )
     if regular:  # the original field's Jacobian (undefined on r = 0), not the regular one's
         _, A_f, bp_f = ctx.tangent(u_f, t_f)

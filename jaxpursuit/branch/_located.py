@@ -150,7 +150,8 @@ def locate_events(problem: ContinuationProblem, p: dict, settings: Settings, eng
     chord = d / jnp.maximum(jnp.sqrt(jnp.sum(d * d)), 1e-300)
     u_t, _, conv_t, it_t, _, _ = _refine(ctx, u0, chord, u1, test, n > 3,
                                       jnp.where(ends, settings.refine_iters, 0),
-                                      regular=regular, certify=jnp.asarray(True))
+                                      regular=regular, certify=jnp.asarray(True),
+                                      jacobian=not regular)
     conv_t = conv_t & ends & (ctx.domain(u_t) >= settings.boundary)
 
     u_r, c_r, l_r, it_r = [], [], [], jnp.zeros((), jnp.int32)
