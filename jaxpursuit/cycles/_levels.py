@@ -37,10 +37,10 @@ def _monodromy_level(sm: Model, expr: str, of_m, codim2=()):
 
 def _pd_level(sm: Model):
     """The period-doubling test ``det(M + I)``; along a curve of period doublings, the
-    fold-flip (:func:`_fold_flip_of_flip`)."""
+    fold-flip (:func:`_fold_flip_of_flip`) and the 1:2 resonance (:func:`_flip_flip`)."""
     n = sm.shooting["n"]
     return _monodromy_level(sm, "det(M+I)", lambda M: jnp.linalg.det(M + jnp.eye(n)),
-                            (_fold_flip_of_flip(sm),))
+                            (_fold_flip_of_flip(sm), _flip_flip(sm)))
 
 
 def _principal_minor_sum(A):
@@ -60,6 +60,17 @@ def _fold_flip_of_flip(sm: Model):
     ``I - M`` of order ``n - 1``, polynomial in ``M``."""
     n = sm.shooting["n"]
     return _monodromy_level(sm, "fold_flip", lambda M: _principal_minor_sum(jnp.eye(n) - M))
+
+
+def _flip_flip(sm: Model):
+    """Along a curve of period doublings, the 1:2 resonance: a second multiplier reaches
+    ``-1``, where the curve meets a curve of Neimark-Sacker points (the pair at ``-1``).
+    With ``p(l) = det(l I - M) = (l - 1)(l + 1) q(l)`` there, ``p'(-1) = -2 q(-1)``, zero
+    exactly where another multiplier is ``-1``; ``p'(-1)`` is the sum of the principal
+    minors of ``-I - M`` of order ``n - 1``."""
+    n = sm.shooting["n"]
+    return _monodromy_level(sm, "resonance_1:2",
+                            lambda M: _principal_minor_sum(-jnp.eye(n) - M))
 
 
 NS_EXPR = "mu_i mu_j = 1"
@@ -177,9 +188,10 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
             of ``mu_i mu_j - 1`` over pairs of nontrivial multipliers; ``det M - 1`` for
             three states, and beyond, smooth where multipliers meet, the determinant of
             ``C - I`` with ``C`` the second compound of ``M``), for three or more states.
-            Along a curve of period doublings the fold-flip (``fold_flip``) and along a
-            curve of Neimark-Sacker points the strong resonances 1:1 to 1:4
-            (``resonance_1:k``) are reported as its events (the level's ``codim2``).
+            Along a curve of period doublings the fold-flip (``fold_flip``) and the 1:2
+            resonance (``resonance_1:2``), and along a curve of Neimark-Sacker points the
+            strong resonances 1:1 to 1:4 (``resonance_1:k``), are reported as its events
+            (the level's ``codim2``).
 
     Returns:
         a :class:`jaxpursuit.Level` named as the events of a family name it

@@ -108,6 +108,7 @@ def test_period_doubling_curve_from_a_family_and_its_fold_flip():
     np.testing.assert_allclose(rho, root, atol=1e-9)
     assert np.any(rho > b / 2 + 0.1) and np.any(rho < b / 2 - 0.1)   # both sides of the fold
     (ff,) = [e for e in c.events if e["kind"] == "fold_flip"]
+    assert not [e for e in c.events if e["kind"] == "resonance_1:2"]  # the flip is simple
     assert ff["converged"] and ff["mu"] == pytest.approx(-25 / 16, abs=1e-9)
     assert ff["b"] == pytest.approx(2.5, abs=1e-9)
     # the family's section: through x0, normal to the flow there
@@ -149,6 +150,37 @@ def test_neimark_sacker_curve_and_its_strong_resonances():
         root = np.sqrt(complex(K * (w[i] - W_R2))) * T
         np.testing.assert_allclose(np.sort_complex(pair),
                                    np.sort_complex(-np.exp([root, -root])), atol=1e-8)
+
+
+@pytest.mark.slow
+def test_period_doubling_curve_through_the_one_to_two_resonance():
+    """Where c > 0 the twisted pair is real, -exp((nu +- sqrt(c)) T), and it doubles where
+    nu = -sqrt(c) or nu = +sqrt(c): the curve of period doublings a = w^2 -+ sqrt(c) over
+    w in [1.5, 2], one curve that turns back in w at c = 0, (w, a) = (3/2, 9/4). There
+    the second multiplier of the pair reaches -1 too: the 1:2 resonance, where this curve
+    meets the curve of Neimark-Sacker points a = w^2 (w < 3/2). Continued from the family
+    in a at w = 7/4: both halves ((a - w^2)^2 = c) to 1e-11, the resonance at the closed
+    form to 1e-9 (also the curve's turning point in w), the multipliers -1 and
+    -exp(-+2 sqrt(c) T) to 1e-8."""
+    sm = _shooting(TWISTED, 2.6, 1.75)
+    c = _curve(sm, "period_doubling", 2.6, 3.0, 1.75)
+    assert c.status_names == ("reached_end", "reached_end")
+    w, a = c.values["w"], c.values["a"]
+    root = np.sqrt(np.maximum(K * (w - W_R2), 0.0))
+    assert w.min() == pytest.approx(W_R2, abs=1e-6) and w.max() == pytest.approx(2.0)
+    # (a - w^2)^2 = c: the square root itself is ill-conditioned at the turning point
+    np.testing.assert_allclose((a - w ** 2) ** 2, K * (w - W_R2), atol=1e-11)
+    assert np.any(a - w ** 2 < -0.2) and np.any(a - w ** 2 > 0.2)   # both halves
+    (r2,) = [e for e in c.events if e["kind"] == "resonance_1:2"]
+    assert r2["converged"] and r2["w"] == pytest.approx(W_R2, abs=1e-9)
+    assert r2["a"] == pytest.approx(W_R2 ** 2, abs=1e-9)
+    assert {e["kind"] for e in c.events} == {"resonance_1:2", "turning_point"}
+    for i in (0, int(np.argmin(w)) // 2, len(w) - 1):
+        T = 2 * np.pi / w[i]
+        mu = _multipliers(sm, c, i)
+        pair = np.sort(mu.real[np.abs(mu.real - math.exp(-2 * T)) > 1e-6])[:-1]  # no 1
+        other = -math.exp(2 * np.sign(a[i] - w[i] ** 2) * root[i] * T)
+        np.testing.assert_allclose(pair, np.sort([-1.0, other]), atol=1e-8)
 
 
 def test_bifurcation_level_refusals():
