@@ -11,7 +11,8 @@ to ``mu = 1`` with steps of at most 0.01 (126 points per family on both sides):
 
 - ours: ``jaxpursuit.cycles.continue_cycles`` with the list of guesses (one compiled
   batch; single shooting with ``--steps`` RK8 steps per period, the period-doubling and
-  Neimark-Sacker tests on, multipliers of every cycle); and one family alone (the
+  Neimark-Sacker tests on, multipliers of every cycle; its default chord corrector, and
+  the same batch with Newton's, the baseline of the chord); and one family alone (the
   one-branch program);
 - AUTO-07p: one run per family (orthogonal collocation, NTST = 20, NCOL = 4, Floquet
   multipliers at every point, ``ISP = 2``), all runs in one process.
@@ -39,8 +40,9 @@ from . import _auto07p_cycles as auto_cycles
 from ._util import Disagreement, machine
 
 MU0, MU1 = 0.05, 1.0
-FORMS = ("ours_batch", "ours_single", "auto")
+FORMS = ("ours_batch", "ours_batch_newton", "ours_single", "auto")
 LABELS = {"ours_batch": "jaxpursuit, the families as one batch",
+          "ours_batch_newton": "the same with Newton's corrector",
           "ours_single": "jaxpursuit, one family at a time",
           "auto": "AUTO-07p, one run per family (1 process)"}
 
@@ -74,11 +76,10 @@ def _check(what, ws, mu_end, period, radius, tol=1e-9):
     return err
 
 
-def _ours(m, ws, steps, batch):
-    import jaxpursuit as jp
+def _ours(m, ws, steps, batch, corrector="chord"):
     from jaxpursuit import cycles
 
-    st = jp.Settings(ds=0.01, ds_max=0.01)
+    st = cycles.cycle_settings(ds=0.01, ds_max=0.01, corrector=corrector)
     gs = _guesses(ws)
     c0, t0 = os.times(), time.perf_counter()
     if batch:
@@ -129,6 +130,7 @@ def run(quick=False, full=False, families=None, rounds=None, steps=24, auto_src=
     t0 = time.perf_counter()
     _ours(m, ws, steps, True)  # compile the batch (and the orbits' program)
     first = time.perf_counter() - t0
+    _ours(m, ws, steps, True, "newton")
     t0 = time.perf_counter()
     _ours(m, ws[:2], steps, False)  # compile the one-family program
     first_single = time.perf_counter() - t0
@@ -139,8 +141,8 @@ def run(quick=False, full=False, families=None, rounds=None, steps=24, auto_src=
     load = [round(os.getloadavg()[0], 2)]
     for k in range(rounds):
         for f in forms[k % len(forms):] + forms[:k % len(forms)]:
-            samples[f].append(_ours(m, ws, steps, f == "ours_batch") if f != "auto"
-                              else _auto(exe, ws, st))
+            samples[f].append(_auto(exe, ws, st) if f == "auto" else _ours(
+                m, ws, steps, f != "ours_single", "newton" if f.endswith("newton") else "chord"))
         load.append(round(os.getloadavg()[0], 2))
     rows = []
     for f in forms:

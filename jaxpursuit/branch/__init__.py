@@ -238,6 +238,7 @@ def _stitch(bwd: Branch, fwd: Branch) -> Branch:
         eigvals=jnp.where(valid[:, None], pick(fwd.eigvals, bwd.eigvals), jnp.nan + 0j),
         n_unstable=jnp.where(valid, pick(fwd.n_unstable, bwd.n_unstable), -1),
         type=jnp.where(valid, pick(fwd.type, bwd.type), 8),
+        record=jnp.where(valid[:, None], pick(fwd.record, bwd.record), jnp.nan),
         count=count, status=fwd.status, status_backward=bwd.status, events=events,
         stats={k: fwd.stats[k] + bwd.stats[k] for k in fwd.stats},
         states=fwd.states, param_name=fwd.param_name, level_exprs=fwd.level_exprs,

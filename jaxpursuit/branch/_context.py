@@ -124,6 +124,15 @@ class _Ctx:
                           + levs + dlevs)
         return lam, nu, ty, tests
 
+    def record(self, u, A):
+        """The problem's recorded values at the point ``u`` (``A = F_u`` there), shape
+        ``(k,)``; ``(0,)`` without a ``record``."""
+        rec = self.prob.record
+        if rec is None:
+            return jnp.zeros((0,), jnp.float64)
+        x, q = u[: self.n], self.q(u[self.n])
+        return jnp.asarray(rec(x, q, self.jac_orig(u, A)), jnp.float64).reshape(-1)
+
     def levels(self, u, A):
         """The level functions at ``u``, a list; those with a ``jac_fn`` from the
         Jacobian of the field there, taken from ``A`` (the continued field's, at ``u``)."""
@@ -142,22 +151,27 @@ class _Ctx:
             for lev in self.prob.levels
         ]
 
-    def correct(self, u0, t0, s, guess, regular=False, jacobian=False):
+    def correct(self, u0, t0, s, guess, regular=False, jacobian=False, chord=None):
         """Newton onto the branch on the hyperplane ``t0.(u - u0) = s``: ``(v, converged,
         iterations)``, and with ``jacobian`` (static) also ``F_u`` at ``v``, from the same
-        loop (see :func:`newton`).
+        loop (see :func:`newton`); with ``chord`` (``F_u`` at a nearby point, ``n x
+        (n+1)``), the chord method with the bordered matrix ``[chord; t0]``.
 
         A jitted function of explicit arguments (the problem static), so that its many
         call sites (main loop, end point, every refinement loop) share one trace."""
         if isinstance(regular, bool):
-            return _correct_s(self.prob, regular, jacobian, self.p, self.s, u0, t0, s, guess)
-        return _correct_t(self.prob, jacobian, self.p, self.s, u0, t0, s, guess, regular)
+            return _correct_s(self.prob, regular, jacobian, self.p, self.s, u0, t0, s, guess,
+                              chord)
+        return _correct_t(self.prob, jacobian, self.p, self.s, u0, t0, s, guess, regular,
+                          chord)
 
-    def _correct(self, u0, t0, s, guess, regular, jacobian):
+    def _correct(self, u0, t0, s, guess, regular, jacobian, chord=None):
         def G(v):
             return jnp.concatenate([self.F(v, regular), jnp.dot(t0, v - u0)[None] - s])
 
-        out = newton(G, guess, self.s.newton_tol, self.s.max_newton, jacobian)
+        if chord is not None:
+            chord = jnp.concatenate([chord, t0[None, :]], axis=0)
+        out = newton(G, guess, self.s.newton_tol, self.s.max_newton, jacobian, chord)
         return out[:3] + (out[4][: self.n],) if jacobian else out
 
 
@@ -167,13 +181,13 @@ def _point(prob, p, st, u, t, A, bp):
 
 
 @functools.partial(jit, static_argnums=(0, 1, 2))
-def _correct_s(prob, regular, jacobian, p, st, u0, t0, s, guess):
-    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian)
+def _correct_s(prob, regular, jacobian, p, st, u0, t0, s, guess, chord=None):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian, chord)
 
 
 @functools.partial(jit, static_argnums=(0, 1))
-def _correct_t(prob, jacobian, p, st, u0, t0, s, guess, regular):
-    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian)
+def _correct_t(prob, jacobian, p, st, u0, t0, s, guess, regular, chord=None):
+    return _Ctx(prob, p, st)._correct(u0, t0, s, guess, regular, jacobian, chord)
 
 
 @functools.partial(jit, static_argnums=(0, 1))

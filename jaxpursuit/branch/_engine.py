@@ -58,8 +58,9 @@ class Lane(eqx.Module):
     minus one), the current point ``u`` and tangent ``t``, the step ``ds``, the status
     (``RUNNING`` until the lane stops), counters (Newton iterations, rejected steps, loop
     iterations), the point where it left the range or the domain (``u_exit``), its start
-    point and tangent (for the closed-loop test) and its parameter window ``lo, hi``
-    (with the tolerance ``wtol`` of the end test)."""
+    point and tangent (for the closed-loop test), its parameter window ``lo, hi``
+    (with the tolerance ``wtol`` of the end test), and ``A``, the Jacobian ``F_u`` at
+    ``u`` for the chord corrector (empty for Newton's)."""
 
     i: jax.Array
     u: jax.Array
@@ -75,12 +76,14 @@ class Lane(eqx.Module):
     lo: jax.Array
     hi: jax.Array
     wtol: jax.Array
+    A: jax.Array
 
 
 class Row(eqx.Module):
     """What is stored per point: ``U`` the point ``(x, lam)``, ``T`` its tangent, ``TV``
     the vector of test functions (columns ``C_*``), ``LAM`` the eigenvalues, ``NU`` the
-    unstable count, ``TY`` the type code. The point buffers are a ``Row`` of arrays with
+    unstable count, ``TY`` the type code, ``R`` the problem's recorded values (none
+    without a ``record``). The point buffers are a ``Row`` of arrays with
     the points along their leading axes."""
 
     U: jax.Array
@@ -89,6 +92,7 @@ class Row(eqx.Module):
     LAM: jax.Array
     NU: jax.Array
     TY: jax.Array
+    R: jax.Array
 
 TRACE_COUNT = [0]  # incremented each time a batch of branches is traced (tests: no recompiles)
 
@@ -134,8 +138,9 @@ def _start(prob, st, x0, p, start, stop, dir_sign, lo, hi):
         ).astype(jnp.int32),
         newton=it0, rejected=jnp.zeros((), jnp.int32), iters=jnp.zeros((), jnp.int32),
         u_exit=u_s, u_s=u_s, t_s=t_s, lo=lo, hi=hi, wtol=1e-9 * (1.0 + (hi - lo)),
+        A=A0 if st.corrector == "chord" else jnp.zeros((0,)),
     )
-    row = Row(U=u_s, T=t_s, TV=tv_s, LAM=lam_s, NU=nu_s, TY=ty_s)
+    row = Row(U=u_s, T=t_s, TV=tv_s, LAM=lam_s, NU=nu_s, TY=ty_s, R=ctx.record(u_s, A0))
     return state, row
 
 
@@ -150,7 +155,8 @@ def _step(prob, st, c, p):
     running = c.status == RUNNING
     u, t, ds, i, u_s, t_s = c.u, c.t, c.ds, c.i, c.u_s, c.t_s
     u_pred = u + ds * t
-    v, conv, it, A = ctx.correct(u, t, ds, u_pred, jacobian=True)
+    chord = c.A if st.corrector == "chord" else None
+    v, conv, it, A = ctx.correct(u, t, ds, u_pred, jacobian=True, chord=chord)
     t_new, bp = ctx.orient(A, t)
     finite = jnp.all(jnp.isfinite(v)) & jnp.all(jnp.isfinite(t_new))
     if prob.through_singular:
@@ -188,11 +194,13 @@ def _step(prob, st, c, p):
     u_exit = jnp.where(hit_boundary, jnp.where(conv_f & v_out, v, u_pred),
                        jnp.where(hit_end, v, c.u_exit))
     new = eqx.tree_at(
-        lambda z: (z.i, z.u, z.t, z.ds, z.status, z.newton, z.rejected, z.iters, z.u_exit), c,
+        lambda z: (z.i, z.u, z.t, z.ds, z.status, z.newton, z.rejected, z.iters, z.u_exit,
+                   z.A), c,
         (j, jnp.where(keep, v, u), jnp.where(keep, t_new, t), ds_new, status.astype(jnp.int32),
-         c.newton + it, c.rejected + failed.astype(jnp.int32), iters, u_exit))
+         c.newton + it, c.rejected + failed.astype(jnp.int32), iters, u_exit,
+         jnp.where(keep, A, c.A) if chord is not None else c.A))
     new = jax.tree.map(lambda a, b: jnp.where(running, a, b), new, c)
-    row = Row(U=v, T=t_new, TV=tv, LAM=lam, NU=nu, TY=ty)
+    row = Row(U=v, T=t_new, TV=tv, LAM=lam, NU=nu, TY=ty, R=ctx.record(v, A))
     idx = jnp.where(running & keep, j, S).astype(jnp.int32)
     return new, row, idx
 
@@ -245,7 +253,8 @@ def _finish(prob, st, c, buf, p):
     row = jax.tree.map(lambda first, end: jnp.where(closed, first, end),
                        eqx.tree_at(lambda r: r.U, jax.tree.map(lambda b: b[0], buf),
                                    u_last + wrap(buf.U[0] - u_last)),
-                       Row(U=u_f, T=t_f, TV=tv_f, LAM=lam_f, NU=nu_f, TY=ty_f))
+                       Row(U=u_f, T=t_f, TV=tv_f, LAM=lam_f, NU=nu_f, TY=ty_f,
+                           R=ctx.record(u_f, A_f)))
     add = append | closed
     buf = jax.tree.map(lambda b, r: b.at[j].set(jnp.where(add, r, b[j])), buf, row)
     # no valid point when the branch could not start (also when its field was not finite
@@ -257,7 +266,7 @@ def _finish(prob, st, c, buf, p):
     return Branch(
         param=buf.U[:, n], x=buf.U[:, :n], eigvals=buf.LAM, n_unstable=buf.NU,
         type=buf.TY, count=count, status=status, status_backward=jnp.int32(NOT_RUN),
-        events=ev,
+        events=ev, record=buf.R,
         stats={"steps": i, "rejected": c.rejected, "newton_iterations": c.newton,
                "refine_iterations": n_ref + it_f, "end_refine_iterations": it_f,
                "loop_iterations": c.iters},
@@ -286,6 +295,7 @@ def run_batch(prob: ContinuationProblem, st: Settings, x0, p, start, stop, dir_s
         TV=jnp.full((B, S + 1, m_cols), jnp.nan),
         LAM=jnp.full((B, S + 1, n), jnp.nan * (1 + 1j)),
         NU=jnp.full((B, S + 1), -1, jnp.int32), TY=jnp.full((B, S + 1), UNDEFINED, jnp.int32),
+        R=jnp.full((B, S + 1, row.R.shape[-1]), jnp.nan),
     )
     buf = jax.tree.map(lambda b, r: b.at[:, 0].set(r), empty, row)
     lanes = jnp.arange(B)

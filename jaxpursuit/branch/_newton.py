@@ -31,8 +31,8 @@ def residual_small(g, J, v, tol):
     return jnp.all(jnp.abs(g) <= jnp.sqrt(tol) * scale)
 
 
-def newton(G, v0, tol, max_iter, jacobian: bool = False):
-    """Solve ``G(v) = 0`` for square ``G`` by Newton's method.
+def newton(G, v0, tol, max_iter, jacobian: bool = False, chord=None):
+    """Solve ``G(v) = 0`` for square ``G`` by Newton's method, or by the chord method.
 
     Arguments:
         G: ``R^m -> R^m``, a pure JAX function.
@@ -45,6 +45,15 @@ def newton(G, v0, tol, max_iter, jacobian: bool = False):
             holds one copy of the Jacobian, not a second one after the loop: the tangent
             of a continuation step, which needs ``G_v`` at the corrected point, costs no
             further compile.
+        chord: a fixed matrix for every step (the chord method: ``v <- v - chord^-1 G(v)``,
+            only ``G`` evaluated in the loop), in place of ``G_v`` at each iterate. It
+            converges linearly, at the rate ``|chord^-1 (G_v - chord)|``, so it suits a
+            ``G`` whose Jacobian costs many evaluations of ``G`` (a shooting residual,
+            whose Jacobian is a flow with a tangent per unknown) and a ``chord`` taken
+            near the root. With ``jacobian`` the pass after the loop evaluates ``G`` and
+            ``G_v`` at the converged iterate and applies one Newton step with them, so the
+            result is as accurate as Newton's (the returned ``G``, ``G_v`` are those of the
+            iterate before that step, a distance of order ``tol`` away).
 
     Where the Jacobian is singular (the step is not finite) and the residual is already
     within the tolerance, the iterate is accepted as it is: at a branch point the bordered
@@ -66,6 +75,8 @@ def newton(G, v0, tol, max_iter, jacobian: bool = False):
         return v_new, it + 1, conv, ok
 
     zero, no, yes = jnp.zeros((), jnp.int32), jnp.zeros((), bool), jnp.ones((), bool)
+    if chord is not None:
+        return _chord(G, v0, max_iter, jacobian, chord, update, (zero, no, yes))
     if not jacobian:
         def cond(c):
             _, it, conv, ok = c
@@ -97,3 +108,25 @@ def newton(G, v0, tol, max_iter, jacobian: bool = False):
     init = (v0, zero, no, yes, ~(zero < max_iter), no, g0, jnp.zeros((m, m), jnp.float64))
     v, it, conv, ok, _, _, g, J = lax.while_loop(cond_j, body_j, init)
     return v, conv & ok, it, g, J
+
+
+def _chord(G, v0, max_iter, jacobian, chord, update, init):
+    """:func:`newton`'s chord method: the loop evaluates ``G`` only; with ``jacobian``, one
+    Newton step after it from ``G`` and ``G_v`` at the converged iterate."""
+    zero, no, yes = init
+
+    def cond(c):
+        _, it, conv, ok = c
+        return (it < max_iter) & ~conv & ok
+
+    def body(c):
+        v, it, _, _ = c
+        return update(v, it, G(v), chord)
+
+    v, it, conv, ok = lax.while_loop(cond, body, (v0, zero, no, yes))
+    if not jacobian:
+        return v, conv & ok, it
+    g, J = value_and_jacobian(G, v)
+    dv, _ = solve_det(J, -g)
+    polish = conv & ok & jnp.all(jnp.isfinite(dv))
+    return jnp.where(polish, v + dv, v), conv & ok, it, g, J

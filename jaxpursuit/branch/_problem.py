@@ -32,6 +32,12 @@ class ContinuationProblem(eqx.Module):
             curves of :mod:`jaxpursuit.curves`, whose augmented Jacobian has no meaningful
             spectrum, run that way). The problem keeps their names (static); the engine
             runs :attr:`detectors`.
+        record: a function ``record(x, p, J) -> (k,)`` of every stored point, ``J =
+            df/dx`` there (the original field's), kept in :attr:`Branch.record`: what a
+            result needs of each solution beyond its state (BifurcationKit's
+            ``record_from_solution``), taken from the Jacobian the engine already has
+            instead of a second pass over the branch. A shooting model records its
+            monodromy matrix this way (:func:`jaxpursuit.cycles.continue_cycles`).
     """
 
     model: Model = eqx.field(static=True)
@@ -39,8 +45,10 @@ class ContinuationProblem(eqx.Module):
     levels: tuple = eqx.field(static=True)
     through_singular: bool = eqx.field(static=True)
     detect: frozenset = eqx.field(static=True)
+    record: object = eqx.field(static=True)
 
-    def __init__(self, model, param, levels=None, through_singular=False, detect=None):
+    def __init__(self, model, param, levels=None, through_singular=False, detect=None,
+                 record=None):
         from ..models import get_model
 
         model = get_model(model)
@@ -61,6 +69,9 @@ class ContinuationProblem(eqx.Module):
             self.detect = DETECTOR_NAMES if detect is None else names_of(detect)
         except ValueError as e:
             raise ModelError(str(e)) from None
+        if record is not None and not callable(record):
+            raise ModelError(f"record must be a function record(x, p, J), got {record!r}")
+        self.record = record
 
     @property
     def detectors(self) -> tuple:

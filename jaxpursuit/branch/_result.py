@@ -11,8 +11,8 @@ from .. import _status, _tables
 from .._compile import require_x64
 from ..stability import TYPES
 
-__all__ = ["Settings", "BranchStatus", "STATUS", "FAILURES", "status_message", "EVENT_KINDS",
-           "Branch", "Events"]
+__all__ = ["Settings", "CORRECTORS", "BranchStatus", "STATUS", "FAILURES", "status_message",
+           "EVENT_KINDS", "Branch", "Events"]
 
 
 def _f64(x):
@@ -24,9 +24,13 @@ def _i32(x):
     return jnp.asarray(x, dtype=jnp.int32)
 
 
+#: The correctors of :class:`Settings`.
+CORRECTORS = ("newton", "chord")
+
+
 class Settings(eqx.Module):
-    """Continuation settings. Every field but ``max_steps`` and ``max_events`` is a traced
-    value: changing it does not recompile.
+    """Continuation settings. Every field but ``max_steps``, ``max_events`` and
+    ``corrector`` is a traced value: changing it does not recompile.
 
     Arguments:
         ds: initial pseudo-arclength step.
@@ -36,6 +40,17 @@ class Settings(eqx.Module):
         max_events: size of the event buffer (static).
         newton_tol: Newton stops when its step is below ``newton_tol (1 + |u|)``.
         max_newton: Newton iterations per corrector call.
+        corrector: the main loop's corrector (static). ``"newton"``: the Jacobian at every
+            iterate. ``"chord"``: the bordered Jacobian of the last accepted point (which
+            the engine has, from its tangent) for every iterate, only the field evaluated
+            in the loop, then one Newton step with the Jacobian at the converged point
+            (which the tangent needs anyway), so a step costs one Jacobian instead of two
+            or three. For fields whose Jacobian costs far more than the field: a
+            shooting residual (a family of cycles, :func:`jaxpursuit.cycles.continue_cycles`
+            uses it by default). It converges linearly, so it needs more iterations than
+            Newton's; give it a larger ``easy_newton`` (five iterations for three of
+            Newton's) and, where the steps are long, ``max_newton``. The start, the end
+            point and the events are refined by Newton either way.
         easy_newton: a step that converged in at most this many iterations grows by
             ``grow``; a failed one shrinks by ``shrink``.
         max_angle: largest accepted angle (radians) between consecutive tangents.
@@ -64,6 +79,7 @@ class Settings(eqx.Module):
     refine_iters: jax.Array = eqx.field(default=60, converter=_i32)
     hyperbolic_rtol: jax.Array = eqx.field(default=1e-10, converter=_f64)
     touch_tol: jax.Array = eqx.field(default=1e-7, converter=_f64)
+    corrector: str = eqx.field(default="newton", static=True)
 
     def check(self) -> None:
         """Raise ``ValueError`` naming the setting if a concrete value is out of range."""
@@ -93,6 +109,9 @@ class Settings(eqx.Module):
             raise ValueError(f"setting max_steps = {self.max_steps} must be at least 3")
         if self.max_events < 1:
             raise ValueError(f"setting max_events = {self.max_events} must be at least 1")
+        if self.corrector not in CORRECTORS:
+            raise ValueError(f"setting corrector = {self.corrector!r} is not one of "
+                             f"{', '.join(CORRECTORS)}")
 
 
 class BranchStatus(eqx.Enumeration):
@@ -175,8 +194,10 @@ class Branch(eqx.Module):
     original field's Jacobian, NaN where undefined), ``n_unstable`` (-1 where undefined),
     ``type`` (index into :data:`jaxpursuit.stability.TYPES`), ``count``, ``status``
     (index into :data:`STATUS`, for the requested direction), ``status_backward`` (the
-    other direction, when both were run), ``events`` (:class:`Events`), and ``stats``
-    (``steps``, ``rejected``, ``newton_iterations``, ``refine_iterations``).
+    other direction, when both were run), ``events`` (:class:`Events`), ``stats``
+    (``steps``, ``rejected``, ``newton_iterations``, ``refine_iterations``), and
+    ``record``, the values of the problem's ``record`` at every point (``max_steps x k``;
+    ``k = 0`` without one).
     """
 
     param: jax.Array
@@ -189,6 +210,7 @@ class Branch(eqx.Module):
     status_backward: jax.Array
     events: Events
     stats: dict
+    record: jax.Array
     states: tuple = eqx.field(static=True)
     param_name: str = eqx.field(static=True)
     level_exprs: tuple = eqx.field(static=True)

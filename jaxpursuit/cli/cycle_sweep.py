@@ -94,8 +94,7 @@ def _summary(ds, param: str) -> None:
 
 def cmd_cycle_sweep(args) -> int:
     from ..batch import parse_axis
-    from ..branch import Settings
-    from ..cycles import sweep_cycles
+    from ..cycles import cycle_settings, sweep_cycles
     from ..models import get_model
 
     _check_args(args)
@@ -111,7 +110,7 @@ def cmd_cycle_sweep(args) -> int:
         axes[name] = vals
     orbit = parse_orbit(args, model)
     ds_max = args.ds_max if args.ds_max is not None else default_ds_max(args.start, args.stop)
-    settings = Settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
+    settings = cycle_settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
     settings.check()
     lo, hi = sorted((args.start, args.stop))
     say(f"the first cycle of each of {math.prod(len(v) for v in axes.values())} grid points "

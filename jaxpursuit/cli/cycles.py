@@ -231,7 +231,7 @@ def _write(args, model, eq, families, state, names) -> None:
 
 def cmd_cycles(args) -> int:
     from ..branch import Settings, continuation
-    from ..cycles import continue_cycles
+    from ..cycles import continue_cycles, cycle_settings
     from ..models import get_model
 
     check_branch_args(args)
@@ -247,7 +247,7 @@ def cmd_cycles(args) -> int:
         raise ParseError(f"--state {state!r} is not a state of {model.name} "
                          f"({', '.join(model.states)})")
     ds_max = args.ds_max if args.ds_max is not None else default_ds_max(args.start, args.stop)
-    settings = Settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
+    settings = cycle_settings(ds=min(args.ds, ds_max), ds_max=ds_max, max_steps=args.max_steps)
     settings.check()
     lo, hi = min(args.start, args.stop), max(args.start, args.stop)
 

@@ -6,7 +6,8 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 - :func:`from_hopf`: the first cycle of the family born at a Hopf point.
 - :func:`from_orbit`: a first cycle from a trajectory that returns to its section.
 - :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
-  and stability (:class:`CycleBranch`).
+  and stability (:class:`CycleBranch`); :func:`cycle_settings`, its default settings
+  (the chord corrector).
 - :func:`sweep_cycles`: a family at every point of a grid of other parameters, and the
   quantities read off it (the period and state range at given values, the first fold of
   cycles and period doubling) as a dataset, through the grid machinery of sweeps.
@@ -20,7 +21,7 @@ with Floquet multipliers, folds of cycles and period-doubling detection.
 """
 
 from ._curves import event_curve
-from ._family import continue_cycles, describe
+from ._family import continue_cycles, cycle_settings, describe
 from ._flow import METHODS, flow
 from ._levels import BIFURCATIONS, bifurcation_level
 from ._result import CycleBranch, CycleStatus
@@ -29,5 +30,5 @@ from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles
 
 __all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "METHODS", "bifurcation_level", "BIFURCATIONS", "CycleGuess",
-           "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve"]
+           "floquet", "flow", "METHODS", "cycle_settings", "bifurcation_level", "BIFURCATIONS",
+           "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve"]

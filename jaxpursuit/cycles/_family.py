@@ -32,13 +32,28 @@ from ._shooting import (
     _unpack,
     check_winding,
     floquet,
+    monodromy_of_jacobian,
     section_params,
     segments_product,
     shooting_model,
 )
 from ._start import CycleGuess
 
-__all__ = ["continue_cycles", "describe"]
+__all__ = ["continue_cycles", "describe", "cycle_settings"]
+
+
+def cycle_settings(**overrides) -> Settings:
+    """The default settings of a family of cycles: :class:`jaxpursuit.Settings` with the
+    chord corrector (``corrector="chord"``), since a shooting residual's Jacobian is a
+    flow with a tangent per unknown and costs several of its evaluations, and
+    ``easy_newton=5``: a step grows where the chord converged in five iterations, as
+    Newton's does in three (about as many cycles per family as Newton's steps give).
+    ``overrides`` are further fields (``ds=...``).
+
+    Returns:
+        :class:`jaxpursuit.Settings`.
+    """
+    return Settings(**{"corrector": "chord", "easy_newton": 5, **overrides})
 
 
 #: A cycle is neutral where every nontrivial multiplier is this close to the unit circle
@@ -73,7 +88,8 @@ def continue_cycles(model, param: str, guess: CycleGuess, stop, *, settings=None
             :attr:`CycleBranch.period_doublings`), and the branch is the family of cycles
             of twice the period born there (twice the steps and segments).
         stop: the parameter value where the branch ends.
-        settings: :class:`jaxpursuit.Settings` for the engine.
+        settings: :class:`jaxpursuit.Settings` for the engine (default
+            :func:`cycle_settings`, with the chord corrector).
         steps: RK steps per period (see :func:`shooting_model`).
         segments: shooting segments.
         method: the flow's integrator, ``"rk8"``, ``"rk8-compact"`` or ``"kvaerno5"``
@@ -134,9 +150,10 @@ def describe(sm: Model, b, params=None, max_period=None) -> CycleBranch:
     return _describe_lanes(sm, [b], [dict(params or {})], max_period)[0]
 
 
-def _lane_points(b, max_period):
-    """A lane's cycles (parameter values ``P``, shooting states ``U``), status and events;
-    where the period reached ``max_period``, the family ends at that refined point."""
+def _lane_points(b, max_period, n):
+    """A lane's cycles (parameter values ``P``, shooting states ``U``, monodromy matrices
+    ``M`` as the engine recorded them, NaN where it did not), status and events; where
+    the period reached ``max_period``, the family ends at that refined point."""
     cnt = int(b.count)
     status = STATUS[int(b.status)]
     if status == "boundary":  # the shooting model's domain is the period
@@ -148,17 +165,31 @@ def _lane_points(b, max_period):
         status = "period_unbounded"
     P = np.asarray(b.param)[:cnt]
     U = np.asarray(b.x)[:cnt]
+    R = np.asarray(b.record)[:cnt]
+    M = R.reshape(cnt, n, n) if R.shape[-1] == n * n else np.full((cnt, n, n), np.nan)
     if status == "period_unbounded":  # the refined end, where the period is max_period
         P = np.append(P, ends[0]["param"])
         U = np.vstack([U, np.asarray(list(ends[0]["state"].values()))[None]])
+        M = np.concatenate([M, np.full((1, n, n), np.nan)])
         ev = [e for e in ev if e["step"] < cnt]  # the events up to the end
-    return P, U, status, ev
+    return P, U, M, status, ev
 
 
-@functools.partial(jit, static_argnums=(0, 1))
-def _orbits(sm, name, U, P, Q):
-    """Per cycle (leading axis): period, state minimum and maximum over the integration
-    grid, monodromy matrix; ``Q`` the base model's other parameters per cycle."""
+def _monodromy_record(sm: Model):
+    """The :class:`ContinuationProblem` ``record`` of a shooting model: each cycle's
+    monodromy matrix (``n * n`` values), from the Jacobian of the residual the engine has
+    at the point, so that :func:`describe` integrates no tangents."""
+    def record(u, p, J):
+        return monodromy_of_jacobian(sm, J).reshape(-1)
+
+    return record
+
+
+@functools.partial(jit, static_argnums=(0, 1, 2))
+def _orbits(sm, name, tangents, U, P, Q):
+    """Per cycle (leading axis): period and the state minimum and maximum over the
+    integration grid (``Q`` the base model's other parameters per cycle); with
+    ``tangents`` (static) also the monodromy matrix, from the same integration."""
     n, m, k = _info(sm)
     base = sm.base_model
 
@@ -169,40 +200,56 @@ def _orbits(sm, name, U, P, Q):
         def segment(y):  # its end (differentiated: the segment's Jacobian) and its orbit
             return flow(base.f, y, T / m, p, k, record=True, method=sm.shooting["method"])
 
-        # the orbit and the monodromy from one integration with its tangents
-        Js, trajs = jax.vmap(jax.jacfwd(segment, has_aux=True))(xs)
+        if tangents:  # the orbit and the monodromy from one integration with its tangents
+            Js, trajs = jax.vmap(jax.jacfwd(segment, has_aux=True))(xs)
+        else:
+            trajs = jax.vmap(lambda y: segment(y)[1])(xs)
         flat = trajs.reshape(-1, n)
-        return T, flat.min(0), flat.max(0), segments_product(Js)
+        M = segments_product(Js) if tangents else jnp.zeros((0,))
+        return T, flat.min(0), flat.max(0), M
 
     return jax.vmap(one)(U, P, Q)
 
 
+def _orbits_padded(sm, name, tangents, U, P, Q):
+    """:func:`_orbits` of the cycles ``U, P, Q`` (host arrays), padded to a power of two,
+    so that batches of other sizes share the compiled program."""
+    total = len(P)
+    N = max(8, 1 << (total - 1).bit_length())
+    pad = N - total
+    P = np.concatenate([P, np.repeat(P[-1:], pad)])
+    U = np.vstack([U, np.repeat(U[-1:], pad, 0)])
+    Q = {k: np.concatenate([v, np.repeat(v[-1:], pad)]) for k, v in Q.items()}
+    return [np.asarray(a)[:total] for a in _orbits(sm, name, tangents, jnp.asarray(U),
+                                                   jnp.asarray(P), Q)]
+
+
 def _describe_lanes(sm: Model, lanes, params, max_period) -> list:
     """:func:`describe` of several branches of ``sm`` (``params``: each one's parameters
-    other than the continued one), their cycles' orbits computed in one batch (padded to
-    a power of two, so that batches of other sizes share the compiled program)."""
+    other than the continued one), their cycles' orbits computed in one batch; the
+    monodromy matrices the engine recorded are taken as they are, the others integrated
+    (a branch without the record, the refined end of an unbounded period)."""
     n, _, _ = _info(sm)
     base = sm.base_model
     name = lanes[0].param_name
     xs_names, vs_names = sm.shooting["section"]
-    pts = [_lane_points(b, max_period) for b in lanes]
-    sizes = [len(P) for P, _, _, _ in pts]
+    pts = [_lane_points(b, max_period, n) for b in lanes]
+    sizes = [len(P) for P, _, _, _, _ in pts]
     total = sum(sizes)
     if total:
-        N = max(8, 1 << (total - 1).bit_length())
-        P = np.concatenate([P for P, _, _, _ in pts])
-        U = np.concatenate([U for _, U, _, _ in pts])
+        P = np.concatenate([P for P, _, _, _, _ in pts])
+        U = np.concatenate([U for _, U, _, _, _ in pts])
+        M = np.concatenate([M for _, _, M, _, _ in pts])
         keys = [k for k in base.params if k != name]
         Q = {k: np.concatenate([np.full(sz, float(q.get(k, base.params[k].default)))
                                 for sz, q in zip(sizes, params)]) for k in keys}
-        pad = N - total
-        P = np.concatenate([P, np.repeat(P[-1:], pad)])
-        U = np.vstack([U, np.repeat(U[-1:], pad, 0)])
-        Q = {k: np.concatenate([v, np.repeat(v[-1:], pad)]) for k, v in Q.items()}
-        T, lo, hi, M = (np.asarray(a)[:total] for a in _orbits(sm, name, jnp.asarray(U),
-                                                                 jnp.asarray(P), Q))
+        T, lo, hi, _ = _orbits_padded(sm, name, False, U, P, Q)
+        miss = np.flatnonzero(~np.all(np.isfinite(M), axis=(1, 2)))
+        if miss.size:
+            M[miss] = _orbits_padded(sm, name, True, U[miss], P[miss],
+                                     {k: v[miss] for k, v in Q.items()})[3]
     out, at = [], 0
-    for b, q, (P_l, U_l, status, ev), sz in zip(lanes, params, pts, sizes):
+    for b, q, (P_l, U_l, _, status, ev), sz in zip(lanes, params, pts, sizes):
         sl = slice(at, at + sz)
         at += sz
         if sz:
@@ -297,7 +344,8 @@ def _problem(model, param, x_ref, v_ref, steps, segments, method, levels, period
     sm = shooting_model(model, param, x_ref, v_ref=v_ref, steps=steps, segments=segments,
                         method=method, winding=winding)
     lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
-    out = sm, ContinuationProblem(sm, param, levels=lv, detect=_DETECT)
+    out = sm, ContinuationProblem(sm, param, levels=lv, detect=_DETECT,
+                                  record=_monodromy_record(sm))
     if key is not None:
         if len(_PROBLEMS) >= _PROBLEMS_MAX:
             _PROBLEMS.pop(next(iter(_PROBLEMS)))
@@ -354,7 +402,7 @@ def _continue_batch(model, param, guesses, stop, settings, steps, segments, meth
     sm, prob = _problem(model, param, X[0], V[0], steps, segments, method, levels,
                         period_doubling, neimark_sacker, max_period, guesses[0].winding)
     sec = section_params(sm, X, V)
-    settings = settings or Settings()
+    settings = settings or cycle_settings()
     sec = {k: np.asarray(v) for k, v in sec.items()}
     if len(guesses) == 1:
         # one family: the one-branch program, whose compile (LLVM level 0) is most of
@@ -419,5 +467,6 @@ def _switch(model, param, event: dict, stop, settings, direction, period_doublin
                  "direction": list(d2 / np.linalg.norm(d2))}
     sec = {kk: float(v) for kk, v in section_params(sm, x_ref, v_ref).items()}
     b = continuation(prob, start, stop, params={**others, **sec},
-                     settings=settings or Settings(), direction=direction, bounds=bounds)
+                     settings=settings or cycle_settings(), direction=direction,
+                     bounds=bounds)
     return _describe_lanes(sm, [b], [{**others, **sec}], max_period)[0]

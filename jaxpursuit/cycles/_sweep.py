@@ -101,7 +101,8 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         log: logarithmic grid axes (as in :func:`jaxpursuit.sweep`).
         steps, segments, method, period_doubling, bounds: as in :func:`continue_cycles`
             (``period_doubling`` by default for three or more states).
-        settings: the engine's :class:`jaxpursuit.Settings`.
+        settings: the engine's :class:`jaxpursuit.Settings` (default
+            :func:`jaxpursuit.cycles.cycle_settings`, with the chord corrector).
         chunk: families per compiled batch.
         out: netCDF path; finished chunks are checkpointed in ``OUT.chunks/``.
         resume: continue a killed run from its checkpoints.
@@ -119,7 +120,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
         reach ``v``). A grid point whose guess fails, or whose family cannot start, has
         its status and NaN values; the others are computed.
     """
-    from ._family import _problem
+    from ._family import _problem, cycle_settings
     from ._levels import _cycle_levels
 
     model = get_model(model)
@@ -137,7 +138,7 @@ def sweep_cycles(model, param: str, guess, stop, grid, *, at=(), params=None, lo
                         period_doubling, False, None, winding)
     pd_on = len(_cycle_levels(sm, (), period_doubling, False)) > 0
     sec = {k: np.asarray(v) for k, v in section_params(sm, X, V).items()}
-    settings = settings or Settings()
+    settings = settings or cycle_settings()
     settings.check()
     k_seg = sm.shooting["steps"]
     stop_a = jnp.asarray(float(stop), jnp.float64)

@@ -150,6 +150,10 @@ def test_batch_over_start_points_and_lane_status():
          "same leading lane axis"),
         (lambda: jp.continuation_batch("paper3d", [0.3, 0.4], 1.0, param="eta",
                                        params={"omega": [0.1, -0.2]}), "'omega'"),
+        (lambda: jp.continuation("paper3d", 0.3, 1.0, param="eta",
+                                 settings=jp.Settings(corrector="broyden")),
+         "corrector = 'broyden' is not one of newton, chord"),
+        (lambda: jp.ContinuationProblem("paper3d", "eta", record=3.0), "record must be"),
     ],
 )
 def test_bad_input_clear_errors(call, match):
@@ -161,3 +165,40 @@ def test_cannot_start_says_why():
     b = jp.continuation("paper3d", 0.9, 1.0, param="eta")  # eta > eta_e: no equilibrium
     assert int(b.count) == 0
     assert b.message.startswith("start_failed") and "equilibrium" in b.message
+
+
+def test_chord_corrector_and_recorded_values():
+    """The chord corrector follows the same branch as Newton's, to rounding, with the
+    same events, and takes more (cheaper) iterations; a problem's ``record`` holds its
+    function of every stored point, here the trace and determinant of ``df/dx``, against
+    the Jacobian taken afterwards by autodiff."""
+    def rec(x, p, J):
+        return jnp.stack([jnp.trace(J), jnp.linalg.det(J)])
+
+    prob = jp.ContinuationProblem("paper2d", "k", levels=["r=0.5"], record=rec)
+    p = {}
+    st = {"ds": 0.01, "ds_max": 0.01}  # the same steps: the same points
+    nw = jp.continuation(prob, 0.05, 0.95, params=p, settings=jp.Settings(**st))
+    ch = jp.continuation(prob, 0.05, 0.95, params=p,
+                         settings=jp.Settings(**st, corrector="chord"))
+    c = int(nw.count)
+    assert int(ch.count) == c > 20
+    assert nw.message == ch.message
+    np.testing.assert_allclose(np.asarray(ch.param)[:c], np.asarray(nw.param)[:c], atol=1e-12)
+    np.testing.assert_allclose(np.asarray(ch.x)[:c], np.asarray(nw.x)[:c], atol=1e-12)
+    e_n, e_c = nw.event_list(), ch.event_list()
+    assert [e["kind"] for e in e_c] == [e["kind"] for e in e_n] and len(e_n) >= 2
+    for a, b in zip(e_n, e_c):
+        assert b["param"] == pytest.approx(a["param"], abs=1e-12)
+    assert int(ch.stats["newton_iterations"]) > int(nw.stats["newton_iterations"])
+    # the record: (trace, det) of df/dx at every point of both branches
+    m = jp.get_model("paper2d")
+    for b in (nw, ch):
+        R = np.asarray(b.record)[:c]
+        assert R.shape == (c, 2)
+        for i in (0, c // 2, c - 1):
+            q = m.parameters({**p, "k": float(b.param[i])})
+            J = np.asarray(jax.jacfwd(m.f)(jnp.asarray(b.x[i]), q))
+            np.testing.assert_allclose(R[i], [np.trace(J), np.linalg.det(J)], rtol=1e-9,
+                                       atol=1e-12)
+    assert np.asarray(jp.continuation("paper2d", 0.05, 0.95, param="k").record).shape[-1] == 0

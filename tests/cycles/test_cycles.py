@@ -62,6 +62,12 @@ def test_hopf_normal_form_supercritical():
     _check_normal_form(cb, -1.0)
     assert cb.stable.all()
     assert cb.folds == []
+    # the multipliers come from the monodromy the engine recorded at each cycle (the chord
+    # corrector's Jacobian there): the same as integrating the cycle's tangents afterwards
+    for i in (0, len(cb.param) // 2, len(cb.param) - 1):
+        u = np.append(cb.x0[i], cb.period[i])
+        mu = cycles.floquet(cb.model, u, cb.model.parameters({"w": W, "mu": cb.param[i]}))
+        np.testing.assert_allclose(cb.multipliers[i], mu, atol=1e-9)
     rows = cb.rows()
     assert rows[-1]["period"] == pytest.approx(np.pi, abs=1e-8)
     assert cb.to_xarray()["period"].values[-1] == rows[-1]["period"]
