@@ -133,10 +133,13 @@ def cofactor_kernel(A):
 
 
 def char_poly(J):
-    """Coefficients ``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``, for n <= 3.
+    """Coefficients ``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``: closed forms
+    for n <= 3, the Faddeev-LeVerrier recursion beyond. Polynomial in the entries of ``J``
+    either way, so smooth where eigenvalues meet (a test function built on it can be
+    differentiated along a curve).
 
     Arguments:
-        J: ``(n, n)`` real matrix (a Jacobian), ``n`` = 1, 2 or 3.
+        J: ``(n, n)`` real matrix (a Jacobian, a monodromy matrix).
 
     Returns:
         a tuple of ``n`` float64 scalars ``(c_{n-1}, ..., c_0)``, so that
@@ -155,8 +158,15 @@ def char_poly(J):
             + J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
         )
         return (-tr, m2, -det(J))
-    raise ValueError(f"char_poly is only unrolled for n <= 3, got a {n}x{n} matrix; use "
-                     "eigvals(J) (LAPACK for n > 3) and build the polynomial from its roots")
+    coeffs = []
+    eye = jnp.eye(n, dtype=J.dtype)
+    M = jnp.zeros_like(J)
+    c = jnp.ones((), J.dtype)
+    for k in range(1, n + 1):
+        M = J @ M + c * eye
+        c = -jnp.trace(J @ M) / k
+        coeffs.append(c)
+    return tuple(coeffs)
 
 
 def _quadratic_roots(b, c, disc=None):

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 
 from ..linalg import char_poly, cofactor_kernel, det, hopf_test
 
-__all__ = ["EventSpec", "condition", "char_coeffs", "lyapunov1", "codim2_tests"]
+__all__ = ["EventSpec", "condition", "lyapunov1", "codim2_tests"]
 
 KINDS = ("fold", "hopf", "level", "touch")
 
@@ -119,23 +119,6 @@ def condition(model, spec: EventSpec, x, q):
     return jax.jvp(gu, (u,), (t,))[1]
 
 
-def char_coeffs(J):
-    """``(c_{n-1}, ..., c_0)`` of the monic ``det(lambda I - J)``: closed forms for n <= 3,
-    Faddeev-LeVerrier beyond (polynomial in the entries, so smooth along curves)."""
-    n = J.shape[-1]
-    if n <= 3:
-        return tuple(char_poly(J))
-    coeffs = []
-    eye = jnp.eye(n, dtype=J.dtype)
-    M = jnp.zeros_like(J)
-    c = jnp.ones((), J.dtype)
-    for k in range(1, n + 1):
-        M = J @ M + c * eye
-        c = -jnp.trace(J @ M) / k
-        coeffs.append(c)
-    return tuple(coeffs)
-
-
 def _pair_sum_test(coeffs):
     """``prod_{i<j} (mu_i + mu_j)`` over the roots of the monic polynomial with the given
     coefficients (highest first), for degree <= 3; ``None`` beyond."""
@@ -151,7 +134,7 @@ def _pair_sum_test(coeffs):
 def omega2(J):
     """The squared Hopf frequency on a Hopf curve (negative at a neutral saddle)."""
     n = J.shape[-1]
-    c = char_coeffs(J)
+    c = char_poly(J)
     if n == 2:
         return c[1]
     if n == 3:
@@ -246,9 +229,9 @@ def codim2_tests(model, spec: EventSpec):
     tests = []
     if spec.kind == "fold" and n >= 2:
         # c_1: the coefficient of lambda (a second zero eigenvalue)
-        tests.append(("bogdanov_takens", *of_jac(lambda J: char_coeffs(J)[-2])))
+        tests.append(("bogdanov_takens", *of_jac(lambda J: char_poly(J)[-2])))
         if n >= 3 and _pair_sum_test((0.0,) * (n - 1)) is not None:
-            tests.append(("zero_hopf", *of_jac(lambda J: _pair_sum_test(char_coeffs(J)[:-1]))))
+            tests.append(("zero_hopf", *of_jac(lambda J: _pair_sum_test(char_poly(J)[:-1]))))
     elif spec.kind == "hopf" and n >= 2:
         tests.append(("bogdanov_takens", *of_jac(omega2)))
         if n >= 3:

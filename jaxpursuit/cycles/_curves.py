@@ -9,8 +9,8 @@ import numpy as np
 
 from .. import curves
 from ..models import ModelError
-from ._levels import bifurcation_level
-from ._shooting import shooting_model
+from ._levels import FOLD_NS, bifurcation_level
+from ._shooting import floquet, shooting_model
 
 __all__ = ["event_curve"]
 
@@ -79,6 +79,28 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
     stop = pe + reach if pe >= p0 else pe - reach
     test = "fold" if kind == "fold" else bifurcation_level(sm, kind)
     params = {k: v for k, v in setup["params"].items() if k != param}
-    return curves.event_curve(sm, test, (param, param2), start=p0, stop=stop,
-                              at={**params, param: p0}, x0=list(u0), range=range,
-                              settings=settings, levels=levels, throw=throw)
+    c = curves.event_curve(sm, test, (param, param2), start=p0, stop=stop,
+                           at={**params, param: p0}, x0=list(u0), range=range,
+                           settings=settings, levels=levels, throw=throw)
+    if kind == "fold":
+        c.events = _torus_points(sm, c.events, params, (param, param2))
+    return c
+
+
+def _torus_points(sm, events, params, names) -> list:
+    """A fold curve's events with its ``fold_neimark_sacker`` points checked: kept, with
+    the pair's angle and the multipliers, where two multipliers form a complex pair on the
+    unit circle; dropped where the test's zero is a real pair ``nu, 1/nu`` (a neutral
+    saddle cycle, no bifurcation), as on a family."""
+    out = []
+    for e in events:
+        if e["kind"] != FOLD_NS:
+            out.append(e)
+            continue
+        p = sm.base_model.parameters({**params, **{k: e[k] for k in names}})
+        mu = floquet(sm, np.asarray(list(e["state"].values()), float), p)
+        pair = mu[(np.abs(mu.imag) > 1e-8) & (np.abs(np.abs(mu) - 1.0) < 1e-6)]
+        if pair.size:
+            out.append({**e, "angle": float(np.abs(np.angle(pair[0]))),
+                        "multipliers": [[float(z.real), float(z.imag)] for z in mu]})
+    return out

@@ -15,7 +15,7 @@ import dataclasses
 import jax.numpy as jnp
 
 from ..branch import Level
-from ..linalg import compound2
+from ..linalg import char_poly, compound2
 from ..models import Model, ModelError
 from ._shooting import monodromy, monodromy_of_jacobian
 
@@ -138,15 +138,61 @@ def _resonance_levels(sm: Model) -> tuple:
                  for name, v in RESONANCES)
 
 
+def _deflate_unit(coeffs, times: int):
+    """The quotient of the monic polynomial ``l^d + coeffs[0] l^(d-1) + ... + coeffs[-1]``
+    divided by ``(l - 1)`` ``times`` times (synthetic division, the remainder dropped), as
+    its coefficients (highest first, without the leading 1)."""
+    c = list(coeffs)
+    for _ in range(times):
+        q, acc = [], 1.0
+        for a in c[:-1]:
+            acc = a + acc
+            q.append(acc)
+        c = q
+    return c
+
+
+def _unit_product_pairs(coeffs):
+    """``prod_{i<j} (nu_i nu_j - 1)`` over the roots of the monic polynomial with these
+    coefficients (highest first), polynomial in them: ``det(C - I)`` with ``C`` the second
+    compound of its companion matrix. Degree two: ``coeffs[-1] - 1``."""
+    d = len(coeffs)
+    if d == 2:
+        return coeffs[-1] - 1.0
+    comp = jnp.zeros((d, d)).at[0].set(-jnp.stack(coeffs)).at[1:, :-1].set(jnp.eye(d - 1))
+    C = compound2(comp)
+    return jnp.linalg.det(C - jnp.eye(C.shape[0]))
+
+
+def _fold_ns(M):
+    """Along a curve of folds of cycles, the fold-Neimark-Sacker test: the multipliers
+    other than the double ``+1`` of the fold are the roots of ``q(l) = det(l I - M) /
+    (l - 1)^2``, and the product of ``nu_i nu_j - 1`` over their pairs is zero where two of
+    them have product one: a complex pair on the unit circle (a torus is born beside the
+    fold), or a real pair ``nu, 1/nu`` (a neutral saddle cycle, told apart after the
+    curve). Off the curve the division leaves a remainder, which is dropped: the test is
+    polynomial in ``M`` there too."""
+    return _unit_product_pairs(_deflate_unit(char_poly(M), 2))
+
+
 def fold_tests(sm: Model) -> tuple:
     """Along a curve of folds of cycles: ``fold_flip``, where another multiplier reaches
     ``-1`` (``det(M + I)``; the fold meets a period doubling), for three or more states (in
-    the plane the nontrivial multiplier is the fold's ``+1``). The curve's cusp, where its
-    projection onto the parameter plane stops, is its own turning point."""
+    the plane the nontrivial multiplier is the fold's ``+1``); and
+    ``fold_neimark_sacker``, where two of the other multipliers have product one
+    (:func:`_fold_ns`), for four or more. The curve's cusp, where its projection onto the
+    parameter plane stops, is its own turning point."""
     n = sm.shooting["n"]
     if n < 3:
         return ()
-    return (_monodromy_level(sm, "fold_flip", lambda M: jnp.linalg.det(M + jnp.eye(n))),)
+    out = (_monodromy_level(sm, "fold_flip", lambda M: jnp.linalg.det(M + jnp.eye(n))),)
+    if n >= 4:
+        out += (_monodromy_level(sm, FOLD_NS, _fold_ns),)
+    return out
+
+
+#: The name of the fold-Neimark-Sacker point along a curve of folds of cycles.
+FOLD_NS = "fold_neimark_sacker"
 
 
 PERIOD_EXPR = "period=max_period"
