@@ -50,10 +50,12 @@ def newton(G, v0, tol, max_iter, jacobian: bool = False, chord=None):
             converges linearly, at the rate ``|chord^-1 (G_v - chord)|``, so it suits a
             ``G`` whose Jacobian costs many evaluations of ``G`` (a shooting residual,
             whose Jacobian is a flow with a tangent per unknown) and a ``chord`` taken
-            near the root. With ``jacobian`` the pass after the loop evaluates ``G`` and
-            ``G_v`` at the converged iterate and applies one Newton step with them, so the
-            result is as accurate as Newton's (the returned ``G``, ``G_v`` are those of the
-            iterate before that step, a distance of order ``tol`` away).
+            near the root. After the step test passes the loop takes
+            :data:`CHORD_EXTRA` more steps (the iterations returned are those up to the
+            test), which bring the iterate within rounding of the root, so that ``G_v``
+            there is the root's to rounding too. With ``jacobian`` the pass after the loop
+            evaluates ``G`` and ``G_v`` at that iterate and applies one Newton step with
+            them.
 
     Where the Jacobian is singular (the step is not finite) and the residual is already
     within the tolerance, the iterate is accepted as it is: at a branch point the bordered
@@ -110,20 +112,33 @@ def newton(G, v0, tol, max_iter, jacobian: bool = False, chord=None):
     return v, conv & ok, it, g, J
 
 
+#: Chord steps taken after the chord method's step test passes: each multiplies the error
+#: by the contraction rate again, so that ``G_v`` after the loop, which a continuation
+#: records (the monodromy matrix of a cycle), is taken at a point within rounding of the
+#: root. With two, a family's multipliers were off those integrated at its stored cycles
+#: by up to 2e-8 (a cycle with a multiplier of 36); with three, by 3e-9; without, 6e-7.
+CHORD_EXTRA = 3
+
+
 def _chord(G, v0, max_iter, jacobian, chord, update, init):
-    """:func:`newton`'s chord method: the loop evaluates ``G`` only; with ``jacobian``, one
-    Newton step after it from ``G`` and ``G_v`` at the converged iterate."""
+    """:func:`newton`'s chord method: the loop evaluates ``G`` only, and goes on for
+    :data:`CHORD_EXTRA` steps after its step test passes; with ``jacobian``, one Newton
+    step after it from ``G`` and ``G_v`` at the converged iterate."""
     zero, no, yes = init
+    extra = jnp.asarray(CHORD_EXTRA, jnp.int32)
 
     def cond(c):
-        _, it, conv, ok = c
-        return (it < max_iter) & ~conv & ok
+        _, it, conv, ok, more = c
+        return ok & jnp.where(conv, more > 0, it < max_iter)
 
     def body(c):
-        v, it, _, _ = c
-        return update(v, it, G(v), chord)
+        v, it, conv, ok, more = c
+        v_n, it_n, conv_n, ok_n = update(v, it, G(v), chord)
+        # the iterations counted are those up to the step test (the step control's)
+        return (v_n, jnp.where(conv, it, it_n), conv | conv_n, ok_n,
+                jnp.where(conv, more - 1, more))
 
-    v, it, conv, ok = lax.while_loop(cond, body, (v0, zero, no, yes))
+    v, it, conv, ok, _ = lax.while_loop(cond, body, (v0, zero, no, yes, extra))
     if not jacobian:
         return v, conv & ok, it
     g, J = value_and_jacobian(G, v)

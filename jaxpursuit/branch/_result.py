@@ -43,14 +43,15 @@ class Settings(eqx.Module):
         corrector: the main loop's corrector (static). ``"newton"``: the Jacobian at every
             iterate. ``"chord"``: the bordered Jacobian of the last accepted point (which
             the engine has, from its tangent) for every iterate, only the field evaluated
-            in the loop, then one Newton step with the Jacobian at the converged point
-            (which the tangent needs anyway), so a step costs one Jacobian instead of two
-            or three. For fields whose Jacobian costs far more than the field: a
-            shooting residual (a family of cycles, :func:`jaxpursuit.cycles.continue_cycles`
-            uses it by default). It converges linearly, so it needs more iterations than
-            Newton's; give it a larger ``easy_newton`` (five iterations for three of
-            Newton's) and, where the steps are long, ``max_newton``. The start, the end
-            point and the events are refined by Newton either way.
+            in the loop (three more steps after its step test, to rounding), then one
+            Newton step with the Jacobian at the converged point (which the tangent needs
+            anyway), so a step costs one Jacobian instead of two or three. For fields
+            whose Jacobian costs far more than the field: a shooting residual (a family
+            of cycles, :func:`jaxpursuit.cycles.continue_cycles` uses it by default). It
+            converges linearly, so it needs more iterations than Newton's; give it a
+            larger ``easy_newton`` (five iterations for three of Newton's) and, where the
+            steps are long, ``max_newton``. The start, the end point and the events are
+            refined by Newton either way.
         easy_newton: a step that converged in at most this many iterations grows by
             ``grow``; a failed one shrinks by ``shrink``.
         max_angle: largest accepted angle (radians) between consecutive tangents.

@@ -167,6 +167,14 @@ def _curve(args, model, family, p2, rng) -> None:
     print(c.summary())
     c.to_csv(args.curve_out)
     wrote = [args.curve_out]
+    if args.events:  # the curve's events beside the family's
+        import json
+
+        with open(args.events) as fh:
+            data = json.load(fh)
+        data["curve"] = {"event": c.event, "params": [args.param, p2], "events": c.events}
+        write_json(args.events, data)
+        wrote.append(args.events)
     if args.curve_plot:
         from ..plot.curves import curve_plot
 
@@ -354,6 +362,7 @@ def register(sub) -> None:
                    help="largest step (default 0.05 per unit of |to - from|)")
     c.add_argument("--max-steps", type=int, default=200, help="cycles at most (200)")
     c.add_argument("--out", help="cycles CSV (one row per cycle)")
-    c.add_argument("--events", help="events JSON (equilibria and cycles)")
+    c.add_argument("--events", help="events JSON (equilibria and cycles; with --curve, the "
+                   "curve's events too)")
     c.add_argument("--plot", help="bifurcation diagram with the cycles (.png, .pdf, .svg)")
     c.set_defaults(func=cmd_cycles)

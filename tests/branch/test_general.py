@@ -167,7 +167,7 @@ def test_cannot_start_says_why():
     assert b.message.startswith("start_failed") and "equilibrium" in b.message
 
 
-def test_chord_corrector_and_recorded_values():
+def test_chord_corrector_and_recorded_values(branch2d):
     """The chord corrector follows the same branch as Newton's, to rounding, with the
     same events, and takes more (cheaper) iterations; a problem's ``record`` holds its
     function of every stored point, here the trace and determinant of ``df/dx``, against
@@ -201,4 +201,4 @@ def test_chord_corrector_and_recorded_values():
             J = np.asarray(jax.jacfwd(m.f)(jnp.asarray(b.x[i]), q))
             np.testing.assert_allclose(R[i], [np.trace(J), np.linalg.det(J)], rtol=1e-9,
                                        atol=1e-12)
-    assert np.asarray(jp.continuation("paper2d", 0.05, 0.95, param="k").record).shape[-1] == 0
+    assert np.asarray(branch2d.record).shape[-1] == 0  # no record: no columns
