@@ -13,9 +13,15 @@ from . import style  # noqa: E402
 __all__ = ["curve_plot"]
 
 _C = style.COLORS
+#: The marker and colour of each codimension-two point; any other event of a curve is a
+#: level reached (a constraint that starts to bind: a corner of the reachable set).
 _MARK = {"cusp": ("v", _C["vermillion"]), "bogdanov_takens": ("s", _C["purple"]),
          "zero_hopf": ("D", _C["orange"]), "generalized_hopf": ("^", _C["green"]),
-         "turning_point": ("o", "0.4"), "branch_point": ("x", "k")}
+         "turning_point": ("o", "0.4"), "branch_point": ("x", "k"),
+         # of cycles (jaxpursuit.cycles.event_curve)
+         "fold_flip": ("P", _C["vermillion"]), "fold_neimark_sacker": ("h", _C["green"]),
+         "resonance_1:1": ("<", "k"), "resonance_1:2": (">", "k"),
+         "resonance_1:3": ("d", "k"), "resonance_1:4": ("p", "k")}
 
 
 @style.styled

@@ -138,3 +138,21 @@ def test_map_draws_the_given_boundary_and_no_contour(tmp_path):
     assert ax.get_legend().get_window_extent(r).y1 <= ax.get_window_extent(r).y0
     style.save(fig, tmp_path / "m.svg")
     assert ET.fromstring((tmp_path / "m.svg").read_bytes()).tag.endswith("svg")
+
+
+def test_curve_plot_names_the_codimension_two_points_of_cycles():
+    """A curve of cycle bifurcations marks its fold-flip, fold-Neimark-Sacker point and
+    strong resonances under their names; only a level that is no such point (a
+    constraint that starts to bind) is a corner of a limit."""
+    from jaxpursuit.curves import Curve
+    from jaxpursuit.plot.curves import curve_plot
+
+    b = np.linspace(1.0, 3.0, 9)
+    kinds = ["fold_flip", "fold_neimark_sacker", "resonance_1:3", "load_factor"]
+    c = Curve("m", ("mu", "b"), {"mu": -b ** 2 / 4, "b": b}, "fold", {},
+              events=[{"kind": k, "mu": -1.0, "b": 2.0} for k in kinds])
+    fig = curve_plot(c)
+    labels = [h.get_label() for h in fig.axes[0].get_lines()]
+    assert {"fold flip", "fold neimark sacker", "resonance 1:3",
+            "limit changes (corner)"} <= set(labels), labels
+    plt.close(fig)
