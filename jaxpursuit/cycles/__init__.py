@@ -2,7 +2,10 @@
 with Floquet multipliers, folds of cycles and period-doubling detection.
 
 - :func:`shooting_model`: the shooting residual ``G(x0, T; p)`` as a
-  :class:`jaxpursuit.Model`, continued by :func:`jaxpursuit.continuation`.
+  :class:`jaxpursuit.Model`, continued by :func:`jaxpursuit.continuation`;
+  :func:`cached_shooting_model`, the same object for the same model and discretisation
+  (the section is a parameter: :func:`section_params`), so that its compiled programs
+  are reused.
 - :func:`from_hopf`: the first cycle of the family born at a Hopf point.
 - :func:`from_orbit`: a first cycle from a trajectory that returns to its section.
 - :func:`continue_cycles`: the family, with per-cycle period, state range, multipliers
@@ -25,10 +28,11 @@ from ._family import continue_cycles, cycle_settings, describe
 from ._flow import METHODS, flow
 from ._levels import BIFURCATIONS, bifurcation_level
 from ._result import CycleBranch, CycleStatus
-from ._shooting import floquet, monodromy, shooting_model
+from ._shooting import cached_shooting_model, floquet, monodromy, section_params, shooting_model
 from ._start import CycleGuess, from_hopf, from_orbit
 from ._sweep import sweep_cycles
 
-__all__ = ["shooting_model", "from_hopf", "from_orbit", "continue_cycles", "describe", "monodromy",
-           "floquet", "flow", "METHODS", "cycle_settings", "bifurcation_level", "BIFURCATIONS",
-           "CycleGuess", "CycleBranch", "CycleStatus", "sweep_cycles", "event_curve"]
+__all__ = ["shooting_model", "cached_shooting_model", "section_params", "from_hopf",
+           "from_orbit", "continue_cycles", "describe", "monodromy", "floquet", "flow", "METHODS",
+           "cycle_settings", "bifurcation_level", "BIFURCATIONS", "CycleGuess", "CycleBranch",
+           "CycleStatus", "sweep_cycles", "event_curve"]

@@ -10,7 +10,7 @@ import numpy as np
 from .. import curves
 from ..models import ModelError
 from ._levels import FOLD_NS, bifurcation_level
-from ._shooting import floquet, shooting_model
+from ._shooting import cached_shooting_model, floquet, section_params
 
 __all__ = ["event_curve"]
 
@@ -65,11 +65,12 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
                          "twice; give another parameter (e.g. one of "
                          + ", ".join(k for k in base.params if k != param) + ")")
     m = int(setup["segments"])
-    sm = shooting_model(base, param, np.asarray(setup["x_ref"], float),
-                        v_ref=np.asarray(setup["v_ref"], float),
-                        steps=m * int(setup["steps"]), segments=m,
-                        method=method or setup.get("method", "rk8"),
-                        winding=dict(setup.get("winding", {})))
+    x_ref, v_ref = np.asarray(setup["x_ref"], float), np.asarray(setup["v_ref"], float)
+    # the family's shooting model where the method is the same (its section a parameter,
+    # given below): a second curve of the model reuses the compiled curve program
+    sm = cached_shooting_model(base, param, x_ref, v_ref, m * int(setup["steps"]), m,
+                               method or setup.get("method", "rk8"),
+                               dict(setup.get("winding", {})))
     b = family.branch
     i = min(max(int(event.get("step", 0)), 0), int(b.count) - 1)
     p0 = float(np.asarray(b.param)[i])
@@ -79,8 +80,9 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
     stop = pe + reach if pe >= p0 else pe - reach
     test = "fold" if kind == "fold" else bifurcation_level(sm, kind)
     params = {k: v for k, v in setup["params"].items() if k != param}
+    sec = {k: float(v) for k, v in section_params(sm, x_ref, v_ref).items()}
     c = curves.event_curve(sm, test, (param, param2), start=p0, stop=stop,
-                           at={**params, param: p0}, x0=list(u0), range=range,
+                           at={**params, **sec, param: p0}, x0=list(u0), range=range,
                            settings=settings, levels=levels, throw=throw)
     if kind == "fold":
         c.events = _torus_points(sm, c.events, params, (param, param2))

@@ -30,12 +30,12 @@ from ._shooting import (
     _DETECT,
     _info,
     _unpack,
+    cached_shooting_model,
     check_winding,
     floquet,
     monodromy_of_jacobian,
     section_params,
     segments_product,
-    shooting_model,
 )
 from ._start import CycleGuess
 
@@ -341,8 +341,7 @@ def _problem(model, param, x_ref, v_ref, steps, segments, method, levels, period
         key, hit = None, None
     if hit is not None:
         return hit
-    sm = shooting_model(model, param, x_ref, v_ref=v_ref, steps=steps, segments=segments,
-                        method=method, winding=winding)
+    sm = cached_shooting_model(model, param, x_ref, v_ref, steps, segments, method, winding)
     lv = _cycle_levels(sm, levels, period_doubling, neimark_sacker, max_period)
     out = sm, ContinuationProblem(sm, param, levels=lv, detect=_DETECT,
                                   record=_monodromy_record(sm))

@@ -255,5 +255,10 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
     if info["n"] < 3:
         raise ModelError(f"a planar cycle has one nontrivial multiplier, exp(int div f dt) > "
                          f"0: no {kind.replace('_', '-')} in {info['n']} states")
-    lev = _pd_level(sm) if kind == "period_doubling" else _ns_level(sm, smooth=True)
-    return dataclasses.replace(lev, name=kind)
+    # one level object per model and kind: a curve's augmented model and compiled program
+    # are kept for the level they were made for, so a second curve reuses them
+    made = sm.__dict__.setdefault("_bifurcation_levels", {})
+    if kind not in made:
+        lev = _pd_level(sm) if kind == "period_doubling" else _ns_level(sm, smooth=True)
+        made[kind] = dataclasses.replace(lev, name=kind)
+    return made[kind]

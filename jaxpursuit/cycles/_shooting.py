@@ -29,8 +29,8 @@ from ._flow import check_method, flow
 # the cycle, so the spectral detectors are off
 _DETECT = frozenset({"fold", "branch_point", "levels"})
 
-__all__ = ["shooting_model", "section_params", "monodromy", "monodromy_of_jacobian", "floquet",
-           "check_winding"]
+__all__ = ["shooting_model", "cached_shooting_model", "section_params", "monodromy",
+           "monodromy_of_jacobian", "floquet", "check_winding"]
 
 
 def _period_name(model: Model) -> str:
@@ -148,6 +148,31 @@ def shooting_model(model, param: str, x_ref, *, params=None, v_ref=None, steps: 
                    "winding": winding}
     sm.codim2 = _curve_tests(sm)
     return sm
+
+
+#: Shooting models kept for reuse by :func:`cached_shooting_model`, at most
+#: :data:`_MODELS_MAX`, the oldest dropped first.
+_MODELS: dict = {}
+_MODELS_MAX = 32
+
+
+def cached_shooting_model(model: Model, param: str, x_ref, v_ref, steps: int, segments: int,
+                          method: str, winding=None) -> Model:
+    """:func:`shooting_model`, the same object for the same model, parameter,
+    discretisation and winding. The section is a parameter of the shooting model (its
+    defaults are those of the first call), so families, switches and curves with sections
+    of their own share the model, and with it the programs compiled for it in the process:
+    a second curve or family of the same model is not traced again."""
+    winding = dict(winding or {})
+    key = (model, param, int(steps), int(segments), method, tuple(sorted(winding.items())))
+    hit = _MODELS.get(key)
+    if hit is None:
+        hit = shooting_model(model, param, x_ref, v_ref=v_ref, steps=steps, segments=segments,
+                             method=method, winding=winding)
+        if len(_MODELS) >= _MODELS_MAX:
+            _MODELS.pop(next(iter(_MODELS)))
+        _MODELS[key] = hit
+    return hit
 
 
 def _curve_tests(sm: Model) -> dict:

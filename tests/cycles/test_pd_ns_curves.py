@@ -111,6 +111,13 @@ def test_period_doubling_curve_from_a_family_and_its_fold_flip():
     assert not [e for e in c.events if e["kind"] == "resonance_1:2"]  # the flip is simple
     assert ff["converged"] and ff["mu"] == pytest.approx(-25 / 16, abs=1e-9)
     assert ff["b"] == pytest.approx(2.5, abs=1e-9)
+    # the curve ran on the family's own shooting model, with one level object per kind:
+    # a second curve of the model reuses its compiled program instead of tracing anew
+    setup = pd["cycle"]
+    assert cycles.cached_shooting_model(QUINTIC, "b", setup["x_ref"], setup["v_ref"], 32, 1,
+                                        "rk8-compact") is cb.model
+    assert (cycles.bifurcation_level(cb.model, "period_doubling")
+            is cycles.bifurcation_level(cb.model, "period_doubling"))
     # the family's section: through x0, normal to the flow there
     sm = cycles.shooting_model(QUINTIC, "b", x0, params={"mu": mu0, "w": 2.0, "b": b0},
                                steps=32, method="rk8-compact")
