@@ -20,7 +20,11 @@ branch by about a third (the aircraft's by a fifth) with run times within a few 
 counts, keep the default level.
 
 ``JAXPURSUIT_XLA_DEFAULTS=1`` (before ``import jaxpursuit``) compiles with XLA's own
-defaults instead.
+defaults instead. ``JAXPURSUIT_QUICK_COMPILE=1`` compiles every program, batches and
+sweeps too, with :data:`SMALL_OPTIONS`: for work whose compile is most of the wait, such as
+a test suite (the package's own sets it), where it halves the compile of a batch and can
+make a long batch run slower. The answers agree to rounding (1e-14 on a batch of the
+paper's branches; LLVM contracts and vectorises differently at the two levels).
 
 Every program checks, when called, that JAX's 64-bit mode is on (:func:`require_x64`): the
 package computes in float64 and does not switch the mode itself on import (a global
@@ -52,8 +56,20 @@ def require_x64() -> None:
             "any array is made), or set JAX_ENABLE_X64=1 in the environment")
 
 
+def _on(name: str) -> bool:
+    return os.environ.get(name, "").strip().lower() in ("1", "true", "yes", "on")
+
+
+#: The options added for a program that runs for milliseconds (one branch or curve):
+#: LLVM's optimisation level 0. Its compile is what a user waits for.
+SMALL_OPTIONS: dict = {"xla_backend_optimization_level": 0}
+
+
 def _options() -> dict:
-    if os.environ.get("JAXPURSUIT_XLA_DEFAULTS", "").strip().lower() in ("1", "true", "yes", "on"):
+    """The options from the environment: none with ``JAXPURSUIT_XLA_DEFAULTS``; the
+    classic CPU emitter, and with ``JAXPURSUIT_QUICK_COMPILE`` :data:`SMALL_OPTIONS`
+    for every program."""
+    if _on("JAXPURSUIT_XLA_DEFAULTS"):
         return {}
     try:
         version = tuple(int(v) for v in jax.__version__.split(".")[:3])
@@ -61,15 +77,14 @@ def _options() -> dict:
         return {}
     # the option exists from jaxlib 0.5.3 on (checked in its wheel); older XLA has only
     # the classic emitter, where passing it would be an error
-    return {"xla_cpu_use_fusion_emitters": False} if version >= (0, 5, 3) else {}
+    if version < (0, 5, 3):
+        return {}
+    quick = SMALL_OPTIONS if _on("JAXPURSUIT_QUICK_COMPILE") else {}
+    return {"xla_cpu_use_fusion_emitters": False, **quick}
 
 
 #: The XLA compiler options of every program the package compiles.
 COMPILER_OPTIONS: dict = _options()
-
-#: The options added for a program that runs for milliseconds (one branch or curve):
-#: LLVM's optimisation level 0. Its compile is what a user waits for.
-SMALL_OPTIONS: dict = {"xla_backend_optimization_level": 0}
 
 
 try:  # whether a call happens outside every transformation, or under vmap alone (JAX has

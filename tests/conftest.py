@@ -16,6 +16,10 @@ if "JAXPURSUIT_CACHE" not in os.environ:
     os.environ["JAXPURSUIT_CACHE"] = _CACHE
     atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)  # by the process that made it
 
+# a test's wait is its compile: every program compiled at LLVM's level 0, as a single
+# branch always is (about half the compile of a batch; the same answers), unless the run
+# asks otherwise
+os.environ.setdefault("JAXPURSUIT_QUICK_COMPILE", "1")
 # glibc's per-thread malloc arenas keep freed memory of XLA's compiler threads: two arenas
 # per process (the workers of pytest-xdist and the subprocesses the tests start inherit
 # it) keep the suite's peak memory that of what is alive, not of what was ever allocated.

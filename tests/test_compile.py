@@ -10,7 +10,12 @@ from jaxpursuit import _compile
 def test_options_and_opt_out(monkeypatch):
     # (independent of the environment the tests run in)
     monkeypatch.setenv("JAXPURSUIT_XLA_DEFAULTS", "0")
+    monkeypatch.setenv("JAXPURSUIT_QUICK_COMPILE", "0")
     assert _compile._options() == {"xla_cpu_use_fusion_emitters": False}
+    # a quick compile: every program with the single branch's LLVM level 0
+    monkeypatch.setenv("JAXPURSUIT_QUICK_COMPILE", "1")
+    assert _compile._options() == {"xla_cpu_use_fusion_emitters": False,
+                                   "xla_backend_optimization_level": 0}
     monkeypatch.setenv("JAXPURSUIT_XLA_DEFAULTS", "1")
     assert _compile._options() == {}
 

@@ -36,9 +36,9 @@ def _guess(p):
 
 def test_sweep_of_cycle_quantities(tmp_path):
     grid = {"w": [1.0, 2.0, 3.0], "b": [1.5, 2.0, 2.5]}
-    # rk8-compact: the same steps as rk8 in the smaller program, for a batch compiled for
-    # its run (the two forms agree to 1e-13: test_flow_forms)
-    kw = dict(at=[0.25], bounds=(-3.0, 0.5), chunk=4, progress=False, method="rk8-compact")
+    # rk8, whose stages written out run about three times faster than rk8-compact's loop:
+    # the run of this batch is most of the test (22 s against 45 s)
+    kw = dict(at=[0.25], bounds=(-3.0, 0.5), chunk=4, progress=False, method="rk8")
     out = tmp_path / "cycles.nc"
     ds = cycles.sweep_cycles(_model(), "mu", _guess, -3.0, grid, out=str(out), **kw)
     B, W = ds.b.values[None, :], ds.w.values[:, None]

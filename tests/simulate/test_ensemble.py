@@ -132,7 +132,10 @@ def test_chunked_in_threads_equals_unchunked(starts_2d, conv_2d):
                      save_ts=np.linspace(0, 80, 9), r_capture=1e-6, rtol=1e-10, atol=1e-12,
                      chunk_size=6, workers=2)
     np.testing.assert_array_equal(np.asarray(e.status), np.asarray(conv_2d.status))
-    np.testing.assert_allclose(np.asarray(e.x_final), np.asarray(conv_2d.x_final), rtol=1e-12)
+    # a chunk is a program of another lane count, whose rounding may differ (by 1e-16 per
+    # step; 5e-12 after 80 time units at LLVM's level 0): the same steps, the same states
+    # to the integrator's tolerance
+    np.testing.assert_allclose(np.asarray(e.x_final), np.asarray(conv_2d.x_final), rtol=1e-10)
     np.testing.assert_array_equal(np.asarray(e.num_steps), np.asarray(conv_2d.num_steps))
 
 
