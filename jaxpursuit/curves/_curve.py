@@ -172,17 +172,24 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     e = found[0]
     x = np.array([e["state"][s] for s in model.states])
     val = float(e["param"])
+    return _event_spec(model, kind, level, param, x, val, params), x, val
+
+
+def _event_spec(model, kind, level, param, x, val, params) -> EventSpec:
+    """The :class:`EventSpec` of an event of kind ``kind`` (and ``level``) located at
+    ``(x, val)`` on a branch in ``param``: a level reached at its extremum along the branch
+    is a ``touch``; an event on the singular line takes the desingularized field."""
     q = model.parameters(params)
     q[param] = jnp.float64(val)
     regular = False
     if model.domain is not None and model.f_regular is not None:
         regular = bool(abs(float(model.domain(jnp.asarray(x), q))) < 1e-6)
     if kind == "boundary":
-        return EventSpec("level", level, param, True), x, val
+        return EventSpec("level", level, param, True)
     if kind in ("fold", "hopf"):
-        return EventSpec(kind, None, param, regular), x, val
+        return EventSpec(kind, None, param, regular)
     if not level.touch:  # a test function that only crosses (it says so)
-        return EventSpec("level", level, param, regular), x, val
+        return EventSpec("level", level, param, regular)
     F = event_field(model, EventSpec("level", level, param, regular))
     Fu, gu = branch_functions(F, level, q, param)
 
@@ -190,7 +197,35 @@ def locate_event(model, event, param, start, stop, params=None, settings=None, x
     t = _tangent_null(Fu, u)
     grad = np.asarray(jax.grad(gu)(jnp.asarray(u)))
     touch = abs(grad @ t) <= 1e-6 * np.linalg.norm(grad)
-    return EventSpec("touch" if touch else "level", level, param, regular), x, val
+    return EventSpec("touch" if touch else "level", level, param, regular)
+
+
+def _located_start(model, event, param, located, params):
+    """``(spec, x, value)`` of :func:`locate_event` from an event already located on the
+    branch (a dict with the model's ``state`` and the branch parameter's value ``param``,
+    as :meth:`jaxpursuit.Branch.event_list` gives), checked; the branch is not run."""
+    state = located.get("state") if isinstance(located, dict) else None
+    if not isinstance(state, dict) or set(state) != set(model.states) or "param" not in located:
+        raise CurveError(f"located= must be an event of a branch of {model.name!r} (a dict with "
+                         f"'param' and 'state' over {', '.join(model.states)}), as "
+                         "Branch.event_list() gives; or give start= and stop= to locate it")
+    if not located.get("converged", True):
+        raise CurveError(f"the located event at {param} = {located['param']:g} was not refined "
+                         "(converged is False); give start= and stop= to locate it again")
+    kind, level = parse_event(model, event)
+    if located.get("param_name", param) != param:
+        raise CurveError(f"the located event is on a branch in {located['param_name']!r}, the "
+                         f"curve's branch parameter is {param!r}; give an event of a branch "
+                         f"in {param!r}, or branch={located['param_name']!r}")
+    if kind in ("fold", "hopf", "boundary") and located.get("kind", kind) != kind:
+        raise CurveError(f"the located event is a {located['kind']!r} point, the curve "
+                         f"continues a {kind!r} point; give an event of kind {kind!r}")
+    x = np.array([float(state[k]) for k in model.states])
+    val = float(located["param"])
+    if not (np.all(np.isfinite(x)) and math.isfinite(val)):
+        raise CurveError(f"the located event is not finite ({param} = {val}, state {x}); give "
+                         "start= and stop= to locate it")
+    return _event_spec(model, kind, level, param, x, val, params), x, val
 
 
 def default_range(model, name, v):
@@ -317,12 +352,14 @@ def _extra_columns(model, spec, values, fixed, frees, cont):
 
 
 def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=None,
-                hold=None, range=None, settings=None, levels=(), x0=None, throw=False):
+                hold=None, range=None, settings=None, levels=(), x0=None, located=None,
+                throw=False):
     """Continue an event of a branch in two parameters.
 
     The event is first located on the branch in ``branch`` (from ``start`` to ``stop``)
-    at the parameter values ``at``; then the defining system ``[f; g]`` (see
-    :mod:`jaxpursuit.curves._conditions`) is continued by the compiled engine.
+    at the parameter values ``at``, unless ``located`` gives it; then the defining system
+    ``[f; g]`` (see :mod:`jaxpursuit.curves._conditions`) is continued by the compiled
+    engine.
 
     - ``branch`` is ``params[0]`` (the default): the classic two-parameter curve, e.g. a
       fold curve in ``(beta1, beta2)``, continued in ``params[1]`` over ``range``.
@@ -345,6 +382,11 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
             :func:`curve_settings`); positive parameters are continued in ``log``.
         levels: extra level expressions on the curve's states and parameters.
         x0: a guess of the state at the start of the branch (default: the model's).
+        located: the event already located on that branch (an entry of
+            :meth:`jaxpursuit.Branch.event_list`, refined: its ``state`` and ``param``), in
+            place of ``start`` and ``stop``: the branch is not computed again (nor its
+            program compiled), and the curve starts from that point, which its first
+            Newton iteration corrects onto the curve's defining system.
         throw: raise :class:`jaxpursuit.StatusError` where a half of the curve ended in
             one of the engine's failures (:data:`jaxpursuit.branch.FAILURES`), instead of
             returning the curve with that status.
@@ -365,11 +407,14 @@ def event_curve(model, event, params, *, branch=None, start=None, stop=None, at=
     fixed_all = {k: float(v) for k, v in model.parameters(at).items()}
     settings = settings or curve_settings()
     settings.check()
-    if start is None or stop is None:
-        raise CurveError(f"give the range of the branch in {branch!r} (start, stop) on which "
-                         "the event is located")
     locate_at = {k: v for k, v in fixed_all.items() if k != branch}
-    spec, x, val = locate_event(model, event, branch, start, stop, locate_at, x0=x0)
+    if located is not None:
+        spec, x, val = _located_start(model, event, branch, located, locate_at)
+    elif start is None or stop is None:
+        raise CurveError(f"give the range of the branch in {branch!r} (start, stop) on which "
+                         "the event is located, or the event itself (located=)")
+    else:
+        spec, x, val = locate_event(model, event, branch, start, stop, locate_at, x0=x0)
     lo, hi = range if range is not None else default_range(model, p2, fixed_all[p2])
     if not lo < fixed_all[p2] < hi:
         raise CurveError(f"the start value {p2} = {fixed_all[p2]:g} must lie inside the curve's "

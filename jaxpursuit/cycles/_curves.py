@@ -49,8 +49,9 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
         a :class:`jaxpursuit.curves.Curve` in ``(family's parameter, param2)``: its
         ``values`` hold both parameters, the cycle's point on the section and ``period``;
         along a curve of Neimark-Sacker points its events include the strong resonances.
-        The event is located again on the family's branch, from the cycle stored just
-        before it.
+        The curve starts at the event as the family refined it; an event whose
+        refinement did not converge is located again on the family's branch, from the
+        cycle stored just before it.
     """
     kind = _kind(event)
     setup = event.get("cycle")
@@ -81,9 +82,12 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
     test = "fold" if kind == "fold" else bifurcation_level(sm, kind)
     params = {k: v for k, v in setup["params"].items() if k != param}
     sec = {k: float(v) for k, v in section_params(sm, x_ref, v_ref).items()}
+    # the family refined the event already: the curve starts there, without a branch to
+    # locate it again (a program of its own to compile); an unrefined one is located anew
+    located = event if event.get("converged") else None
     c = curves.event_curve(sm, test, (param, param2), start=p0, stop=stop,
                            at={**params, **sec, param: p0}, x0=list(u0), range=range,
-                           settings=settings, levels=levels, throw=throw)
+                           settings=settings, levels=levels, located=located, throw=throw)
     if kind == "fold":
         c.events = _torus_points(sm, c.events, params, (param, param2))
     return c

@@ -119,6 +119,17 @@ def test_generalized_hopf_and_lyapunov_coefficient():
     assert np.max(np.abs(c.extra_columns["l1"] - 2 * v["b2"])) < 1e-10
     gh = _one(c, "generalized_hopf")
     assert abs(gh["b2"]) < 1e-8 and abs(gh["b1"]) < 1e-8
+    # the same curve from the Hopf point of a branch computed beforehand (located=): no
+    # branch is run again, and the curve is the same to rounding
+    b = jp.continuation(BAUTIN, -1.0, 1.0, param="b1", params={"b2": -0.5})
+    hopf = [e for e in b.event_list() if e["kind"] == "hopf"]
+    assert len(hopf) == 1 and abs(hopf[0]["param"]) < 1e-10
+    c2 = event_curve(BAUTIN, "hopf", ("b1", "b2"), at={"b2": -0.5}, range=(-1.0, 1.0),
+                     located=hopf[0])
+    assert len(c2.values["b2"]) == len(v["b2"])
+    for k in ("b1", "b2", "x", "y"):
+        assert np.max(np.abs(c2.values[k] - v[k])) < 1e-10, k
+    assert [e["kind"] for e in c2.events] == [e["kind"] for e in c.events]
 
 
 def test_event_not_found_is_a_clear_error():
@@ -127,6 +138,17 @@ def test_event_not_found_is_a_clear_error():
                     range=(-1.0, 1.0))
     with pytest.raises(ValueError, match="must differ"):
         event_curve(BAUTIN, "hopf", ("b1", "b1"), start=-1.0, stop=1.0)
+    hopf = {"kind": "hopf", "param": 0.0, "param_name": "b1", "converged": True,
+            "state": {"x": 0.0, "y": 0.0}}
+    for bad, msg in [({"param": 0.0}, "located= must be an event"),
+                     ({**hopf, "state": {"x": 0.0}}, "located= must be an event"),
+                     ({**hopf, "converged": False}, "was not refined"),
+                     ({**hopf, "kind": "fold"}, "give an event of kind 'hopf'"),
+                     ({**hopf, "param_name": "b2"}, "on a branch in 'b2'"),
+                     ({**hopf, "param": float("nan")}, "not finite")]:
+        with pytest.raises(ValueError, match=msg):
+            event_curve(BAUTIN, "hopf", ("b1", "b2"), at={"b2": -0.5}, range=(-1.0, 1.0),
+                        located=bad)
     with pytest.raises(ValueError, match="inside the curve's range"):
         event_curve(BAUTIN, "hopf", ("b1", "b2"), start=-1.0, stop=1.0, at={"b2": 2.0},
                     range=(-1.0, 1.0))
