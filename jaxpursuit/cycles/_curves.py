@@ -88,16 +88,18 @@ def event_curve(family, event: dict, param2: str, range=None, *, method=None, se
     c = curves.event_curve(sm, test, (param, param2), start=p0, stop=stop,
                            at={**params, **sec, param: p0}, x0=list(u0), range=range,
                            settings=settings, levels=levels, located=located, throw=throw)
-    if kind == "fold":
+    if kind in ("fold", "neimark_sacker"):
         c.events = _torus_points(sm, c.events, params, (param, param2))
     return c
 
 
 def _torus_points(sm, events, params, names) -> list:
-    """A fold curve's events with its ``fold_neimark_sacker`` points checked: kept, with
-    the pair's angle and the multipliers, where two multipliers form a complex pair on the
-    unit circle; dropped where the test's zero is a real pair ``nu, 1/nu`` (a neutral
-    saddle cycle, no bifurcation), as on a family."""
+    """A fold or Neimark-Sacker curve's events with its ``fold_neimark_sacker`` points
+    checked: kept, with the pair's angle and the multipliers, where two multipliers form a
+    complex pair on the unit circle; dropped where the test's zero is not one: on a fold
+    curve a real pair ``nu, 1/nu`` (a neutral saddle cycle, no bifurcation, as on a
+    family), on a Neimark-Sacker curve the 1:1 resonance (the pair at 1, reported as
+    ``resonance_1:1``) or a fold of neutral saddle cycles."""
     out = []
     for e in events:
         if e["kind"] != FOLD_NS:

@@ -102,7 +102,21 @@ def _ns_level(sm: Model, smooth: bool = False):
         i, j = jnp.triu_indices(n, 1)
         f = jnp.where(keep[i] & keep[j], mu[i] * mu[j] - 1.0, 1.0)
         return jnp.real(jnp.prod(f))
-    return _monodromy_level(sm, NS_EXPR, ns, _resonance_levels(sm))
+    fold = (_fold_of_ns(sm),) if n >= 4 else ()
+    return _monodromy_level(sm, NS_EXPR, ns, _resonance_levels(sm) + fold)
+
+
+def _fold_of_ns(sm: Model):
+    """Along a curve of Neimark-Sacker points (four or more states), the
+    fold-Neimark-Sacker point: another multiplier reaches ``+1``, where the curve meets a
+    curve of folds of cycles. With ``p(l) = det(l I - M) = (l - 1)(l^2 - 2 cos(theta) l + 1)
+    q(l)`` there, ``p'(1) = (2 - 2 cos theta) q(1)``, zero where a multiplier other than
+    the trivial one is 1, and at the 1:1 resonance (``theta = 0``, where the pair itself
+    reaches 1: told apart after the curve, which keeps a zero only where the pair is
+    complex); ``p'(1)`` is the sum of the principal minors of ``I - M`` of order
+    ``n - 1``."""
+    n = sm.shooting["n"]
+    return _monodromy_level(sm, FOLD_NS, lambda M: _principal_minor_sum(jnp.eye(n) - M))
 
 
 #: The strong resonances along a curve of Neimark-Sacker points: the pair
@@ -236,8 +250,9 @@ def bifurcation_level(sm: Model, kind: str) -> Level:
             ``C - I`` with ``C`` the second compound of ``M``), for three or more states.
             Along a curve of period doublings the fold-flip (``fold_flip``) and the 1:2
             resonance (``resonance_1:2``), and along a curve of Neimark-Sacker points the
-            strong resonances 1:1 to 1:4 (``resonance_1:k``), are reported as its events
-            (the level's ``codim2``).
+            strong resonances 1:1 to 1:4 (``resonance_1:k``) and, for four or more states,
+            the fold-Neimark-Sacker point (``fold_neimark_sacker``), are reported as its
+            events (the level's ``codim2``).
 
     Returns:
         a :class:`jaxpursuit.Level` named as the events of a family name it

@@ -31,6 +31,8 @@ import pytest
 import jaxpursuit as jp
 from jaxpursuit import curves, cycles
 from tests.cycles.quintic_flip import MODEL as QUINTIC
+from tests.cycles.quintic_torus import BETA
+from tests.cycles.quintic_torus import MODEL as QTORUS
 
 X0 = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -79,6 +81,16 @@ def _multipliers(sm, c, i, names=("a", "w"), fixed=None):
     return np.asarray(cycles.floquet(sm, u, q))
 
 
+def _outer_family(model, mu0, b0, stop, **kw):
+    """The family in b at mu = mu0 (w = 2, period pi) of a quintic model's outer cycle
+    |z|^2 = (b + sqrt(b^2 + 4 mu)) / 2, from b0 to stop; and its first point."""
+    rho0 = (b0 + math.sqrt(b0 * b0 + 4 * mu0)) / 2
+    x0 = np.array([math.sqrt(rho0), 0.0, 0.0, 0.0])
+    g = cycles.CycleGuess("b", b0, x0, math.pi, {"mu": mu0, "w": 2.0})
+    return cycles.continue_cycles(model, "b", g, stop, steps=32, method="rk8-compact",
+                                  **kw), x0
+
+
 @pytest.mark.slow
 def test_period_doubling_curve_from_a_family_and_its_fold_flip():
     """The family in b at mu = -6/5 doubles at b = 55/32 + 3/5; that period doubling
@@ -88,11 +100,7 @@ def test_period_doubling_curve_from_a_family_and_its_fold_flip():
     (mu, b) = (-25/16, 5/2) to 1e-9; the period is pi to 1e-9 and the multipliers 1,
     exp(2 rho (b - 2 rho) T), -exp(-T) and -1 to 1e-8 along the curve."""
     b0, mu0 = 2.2, -1.2
-    rho0 = (b0 + math.sqrt(b0 * b0 + 4 * mu0)) / 2  # the outer cycle
-    x0 = np.array([math.sqrt(rho0), 0.0, 0.0, 0.0])
-    g = cycles.CycleGuess("b", b0, x0, math.pi, {"mu": mu0, "w": 2.0})
-    cb = cycles.continue_cycles(QUINTIC, "b", g, 2.8, steps=32, method="rk8-compact",
-                                neimark_sacker=False)
+    cb, x0 = _outer_family(QUINTIC, mu0, b0, 2.8, neimark_sacker=False)
     (pd,) = cb.period_doublings
     assert pd["converged"] and pd["param"] == pytest.approx(55 / 32 + 0.6, abs=1e-10)
     c = cycles.event_curve(cb, pd, "mu", (-1.7, -0.5), throw=True)
@@ -127,6 +135,39 @@ def test_period_doubling_curve_from_a_family_and_its_fold_flip():
                        -1.0])
         mult = _multipliers(sm, c, i, ("b", "mu"), {"w": 2.0})
         np.testing.assert_allclose(np.sort(mult.real), want, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_neimark_sacker_curve_from_a_family_through_its_fold_neimark_sacker_point():
+    """Beside the turning pair of quintic_torus.py, the family in b at mu = -3/5 loses
+    stability to a torus at b = 3/2 - mu/2 = 9/5; that Neimark-Sacker point continued over
+    mu in [-1.2, -0.3] is the line b = 3/2 - mu/2 to 1e-11, on the outer cycles and, past
+    the fold of cycles mu = -b^2/4 where it turns back in mu, on the inner ones. There,
+    at (mu, b) = (-1, 2), the radial multiplier reaches 1: the fold-Neimark-Sacker point,
+    found from this side to 1e-9, with the pair's angle beta T = 0.8 pi to 1e-8 (the point
+    the fold curve finds from its side), beside the curve's turning point and a branch
+    point, where the fold curve crosses it."""
+    mu0 = -0.6
+    cb, _ = _outer_family(QTORUS, mu0, 2.0, 1.6, period_doubling=False)
+    (ns,) = cb.neimark_sackers
+    assert ns["converged"] and ns["param"] == pytest.approx(1.5 - mu0 / 2, abs=1e-10)
+    c = cycles.event_curve(cb, ns, "mu", (-1.2, -0.3), throw=True)
+    assert c.status_names == ("reached_end", "reached_end") and c.event == "neimark_sacker"
+    mu, b = c.values["mu"], c.values["b"]
+    assert -1 - 1e-12 < mu.min() < -1 + 1e-2 and mu.max() == pytest.approx(-0.3)
+    np.testing.assert_allclose(b, 1.5 - mu / 2, atol=1e-11)
+    np.testing.assert_allclose(c.values["period"], np.pi, rtol=1e-9)
+    rho = c.values["x"] ** 2 + c.values["y"] ** 2
+    assert np.any(rho > b / 2 + 0.1) and np.any(rho < b / 2 - 0.1)   # both sides of the fold
+    # there the curve turns back in mu, and the fold curve, on which the condition
+    # det(C - I) vanishes too, crosses it: a branch point of the curve's defining system
+    kinds = sorted(e["kind"] for e in c.events)
+    assert kinds == ["branch_point", "fold_neimark_sacker", "turning_point"], c.summary()
+    for e in c.events:
+        assert e["converged"] and e["mu"] == pytest.approx(-1.0, abs=1e-9)
+        assert e["b"] == pytest.approx(2.0, abs=1e-9)
+    (fns,) = [e for e in c.events if e["kind"] == "fold_neimark_sacker"]
+    assert fns["angle"] == pytest.approx(BETA * math.pi, abs=1e-8)
 
 
 @pytest.mark.slow
