@@ -5,9 +5,9 @@
 
 The family of the outer cycles of the quintic normal form beside a half-twisted pair
 (``z' = (mu + i w) z + b |z|^2 z - |z|^4 z``, the pair doubling on the line
-``b = 55/32 - mu/2``; the model of ``tests/cycles/quintic_flip.py``, written out here so
-that the script stands alone) in ``b`` at ``mu = -6/5``, 32 RK8 steps per period; its
-period doubling continued over ``mu`` in ``[-1.7, -0.5]`` by
+``b = 55/32 - mu/2``: ``tests/cycles/quintic_flip.py``, imported from the tests, so the
+script runs from the repository root) in ``b`` at ``mu = -6/5``, 32 RK8 steps per
+period; its period doubling continued over ``mu`` in ``[-1.7, -0.5]`` by
 :func:`jaxpursuit.cycles.event_curve`, twice. ``located`` (the default) starts the curve
 at the event as the family refined it; ``relocate`` marks the event unrefined, so the
 curve locates it again on a branch of the shooting model (a program of its own), as every
@@ -25,28 +25,10 @@ import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-import jaxpursuit as jp  # noqa: E402
 from jaxpursuit import cycles  # noqa: E402
-
-
-def _f(s, p):
-    x, y, u, v = s[0], s[1], s[2], s[3]
-    r2 = x * x + y * y
-    c = p["mu"] + p["b"] * r2 - r2 * r2
-    w, alpha = p["w"], p["b"] + p["mu"] / 2 - 55 / 32
-    cx, cy = x / jnp.sqrt(r2), y / jnp.sqrt(r2)
-    h, d, q = (alpha - 1.0) / 2, (alpha + 1.0) / 2, u * u + v * v
-    return jnp.stack([c * x - w * y, w * x + c * y,
-                      -w / 2 * v + h * u + d * (cx * u + cy * v) - q * u,
-                      w / 2 * u + h * v + d * (cy * u - cx * v) - q * v])
-
-
-MODEL = jp.Model("quintic_fold_flip_bench", _f, ("x", "y", "u", "v"),
-                 {"mu": jp.Param(0.0), "w": jp.Param(2.0), "b": jp.Param(2.0)},
-                 guess=(1.0, 0.0, 0.0, 0.0))
+from tests.cycles.quintic_flip import MODEL  # noqa: E402  (run from the repository root)
 
 
 def main(argv=None):
